@@ -1,0 +1,25 @@
+"""aerofdi: aircraft sensor and actuator health monitoring.
+
+Two published methods, implemented exactly and made fast:
+
+* sensor-to-sensor **transmissibility** operators identified as noncausal FIR models, whose one-step
+  residual reveals a failing sensor without knowledge of the excitation (Aljanaideh & Bernstein, JGCD 2015);
+* **approximate l-delay input reconstruction** from Markov parameters and an ERA observability estimate,
+  diagnosing linkage sensor, linkage and control surface (Fu, Kirtikar, Zattoni, Palanthandalam-Madapusi &
+  Bernstein, AIAA).
+
+The math core works on NumPy arrays (time-major ``(N, channels)`` blocks; Markov parameters ``(count, p, m)``).
+"""
+
+from __future__ import annotations
+
+from importlib.metadata import PackageNotFoundError, version
+
+from aerofdi import errors
+
+try:
+    __version__ = version("aerofdi")
+except PackageNotFoundError:  # running from a source tree that is not installed
+    __version__ = "0.0.0+unknown"
+
+__all__ = ["__version__", "errors"]

@@ -1,0 +1,116 @@
+"""Exception and warning types raised by aerofdi.
+
+Every public function validates its input and raises one of these, with a message that names the
+offending argument and says what is wrong with it. The exceptions subclass the builtins users already
+catch (:class:`ValueError` for bad values, :class:`OSError` for files), so ``except ValueError`` keeps
+working for code that does not know aerofdi.
+
+Examples
+--------
+>>> import numpy as np, aerofdi as af
+>>> try:
+...     af.markov_parameters(np.eye(2), np.ones((3, 1)), np.ones((1, 2)), np.zeros((1, 1)), 5)
+... except af.errors.ShapeError as exc:
+...     print(exc)
+B: expected 2 rows (the number of states, from A), got shape (3, 1)
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "AerofdiError",
+    "AerofdiWarning",
+    "ConfigurationError",
+    "ExcitationWarning",
+    "FlightFileError",
+    "IllConditionedWarning",
+    "InputValueError",
+    "InsufficientDataError",
+    "ModelFileError",
+    "NonFiniteError",
+    "NotExcitedError",
+    "ScenarioError",
+    "ShapeError",
+    "SimulationError",
+    "TimeBaseError",
+    "TrimFailureError",
+    "UnitCircleZeroWarning",
+    "UnknownAircraftError",
+    "UnknownSignalError",
+]
+
+
+class AerofdiError(Exception):
+    """Base class of every exception aerofdi raises on purpose."""
+
+
+class InputValueError(AerofdiError, ValueError):
+    """An argument has a value aerofdi cannot work with (the message names the argument)."""
+
+
+class ShapeError(InputValueError):
+    """An array argument has the wrong number of dimensions or the wrong size."""
+
+
+class NonFiniteError(InputValueError):
+    """An array argument contains NaN or infinity where finite numbers are required."""
+
+
+class InsufficientDataError(InputValueError):
+    """Too few samples for the requested lags, window or model size."""
+
+
+class NotExcitedError(InputValueError):
+    """The data do not excite the model: a constant signal or singular normal equations."""
+
+
+class TimeBaseError(InputValueError):
+    """A time column is not uniform, not increasing, or disagrees with the stated step."""
+
+
+class UnknownSignalError(InputValueError):
+    """A signal, column or channel name that the record or model does not have."""
+
+
+class ConfigurationError(InputValueError):
+    """Inconsistent settings: e.g. a delay larger than the window, an unknown option."""
+
+
+class ScenarioError(InputValueError):
+    """A scenario file is malformed or describes an impossible flight."""
+
+
+class UnknownAircraftError(InputValueError):
+    """An aircraft name that the installed JSBSim package does not ship."""
+
+
+class TrimFailureError(AerofdiError, RuntimeError):
+    """JSBSim could not trim the aircraft at the requested condition."""
+
+
+class SimulationError(AerofdiError, RuntimeError):
+    """The flight dynamics engine failed or diverged during a run."""
+
+
+class FlightFileError(AerofdiError, OSError):
+    """A flight record file cannot be read or written, or lacks required columns/metadata."""
+
+
+class ModelFileError(AerofdiError, OSError):
+    """A saved model/system file cannot be read or written, or is not an aerofdi file."""
+
+
+class AerofdiWarning(UserWarning):
+    """Base class of aerofdi's warnings."""
+
+
+class IllConditionedWarning(AerofdiWarning):
+    """A linear solve is ill conditioned; the message gives the condition number."""
+
+
+class UnitCircleZeroWarning(AerofdiWarning):
+    """An invariant zero lies on or near the unit circle: input reconstruction error will persist."""
+
+
+class ExcitationWarning(AerofdiWarning):
+    """Training data excite the model poorly: it will not hold on other manoeuvres."""
