@@ -16,6 +16,7 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from aerofdi import errors
+from aerofdi.lti import zoh_discretize
 
 try:
     __version__ = version("aerofdi")
@@ -23,3 +24,4 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = ["__version__", "errors"]
+__all__ += ["zoh_discretize"]  # aerofdi.lti
