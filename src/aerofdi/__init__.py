@@ -8,7 +8,8 @@ Two published methods, implemented exactly and made fast:
   diagnosing linkage sensor, linkage and control surface (Fu, Kirtikar, Zattoni, Palanthandalam-Madapusi &
   Bernstein, AIAA).
 
-The math core works on NumPy arrays (time-major ``(N, channels)`` blocks; Markov parameters ``(count, p, m)``).
+The math core works on NumPy arrays: time-major ``(N, channels)`` signal blocks and Markov
+parameters ``(count, p, m)``.
 """
 
 from __future__ import annotations

@@ -117,7 +117,9 @@ def as_markov(name: str, value: Any, *, min_count: int = 1) -> np.ndarray:
     """Return Markov parameters as a finite ``(count, p, m)`` float64 array (``H[0] = D``)."""
     array = as_float_array(name, value, finite=False)
     if array.ndim != 3:
-        raise ShapeError(f"{name}: expected Markov parameters of shape (count, p, m), got shape {array.shape}")
+        raise ShapeError(
+            f"{name}: expected Markov parameters of shape (count, p, m), got shape {array.shape}"
+        )
     if array.shape[0] < min_count:
         raise ShapeError(f"{name}: needs at least {min_count} Markov parameters, got {array.shape[0]}")
     if array.shape[1] == 0 or array.shape[2] == 0:

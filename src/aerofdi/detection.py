@@ -1,0 +1,367 @@
+"""Thresholds, alarms and detection metrics for any residual statistic.
+
+Works on any nonnegative monitoring statistic sampled at a uniform step: the windowed residual norm
+``E(k)`` of paper 1 (eq. 23), a CUSUM/GLR statistic, or a normalized discrepancy between commanded and
+reconstructed deflections (paper 2, Table 3).
+
+Threshold method
+----------------
+A threshold is set for a chosen **false-alarm rate per flight hour** from healthy data that were *not*
+used to identify the model (DESIGN.md, "Monte Carlo and false alarms"):
+
+1. every healthy record is cut into segments of ``segment_s`` seconds (default: the whole record), and the
+   maximum of the statistic over each segment is taken (NaN samples are ignored);
+2. ``method="gumbel"`` (default): a Gumbel (type-I extreme value) law is fitted to the segment maxima by
+   maximum likelihood (:func:`scipy.stats.gumbel_r.fit`). A segment false-alarms when its maximum exceeds
+   the threshold, so a rate of ``far_per_hour`` alarms per hour means a per-segment exceedance probability
+   ``p = far_per_hour * segment_s / 3600``; the threshold is the Gumbel quantile ``isf(p)``. This
+   extrapolates beyond the largest healthy maximum, which a finite calibration set cannot do otherwise;
+3. ``method="quantile"``: the empirical ``1 - p`` quantile of the maxima (needs ``1/p`` segments or more);
+4. ``method="margin"``: ``margin`` times the largest healthy maximum (a simple engineering rule; with fast
+   statistics it false-alarms on a few percent of new flights, see issue 7).
+
+Alarms may require ``persistence`` consecutive samples above the threshold. Detection time is the first
+alarm at or after the fault onset; alarm episodes that start before the onset are false alarms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import scipy.stats
+
+from aerofdi._validate import as_float_array, as_int, as_positive_float
+from aerofdi.errors import InputValueError, InsufficientDataError, ShapeError
+
+__all__ = [
+    "Detection",
+    "Threshold",
+    "alarm_mask",
+    "alarm_onsets",
+    "calibrate_threshold",
+    "evaluate_detection",
+    "segment_maxima",
+]
+
+_METHODS = ("gumbel", "quantile", "margin")
+
+
+@dataclass(frozen=True)
+class Threshold:
+    """A detection threshold and how it was obtained.
+
+    Attributes
+    ----------
+    value : float
+        The threshold on the statistic.
+    method : str
+        ``"gumbel"``, ``"quantile"``, ``"margin"`` or ``"given"``.
+    far_per_hour : float or None
+        Target false-alarm rate (alarms per flight hour) the threshold was set for.
+    healthy_hours : float
+        Flight hours of healthy data used for the calibration.
+    segments : int
+        Number of segment maxima used.
+    segment_s : float
+        Segment length in seconds.
+    parameters : dict
+        Method details (fitted Gumbel location/scale, largest healthy maximum, margin...).
+    """
+
+    value: float
+    method: str
+    far_per_hour: float | None = None
+    healthy_hours: float = 0.0
+    segments: int = 0
+    segment_s: float = 0.0
+    parameters: dict[str, float] = field(default_factory=dict)
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready description (used in ``summary.json`` and model files)."""
+        return {
+            "value": float(self.value),
+            "method": self.method,
+            "far_per_hour": self.far_per_hour,
+            "healthy_hours": float(self.healthy_hours),
+            "segments": int(self.segments),
+            "segment_s": float(self.segment_s),
+            "parameters": {key: float(val) for key, val in self.parameters.items()},
+        }
+
+    @classmethod
+    def given(cls, value: float) -> Threshold:
+        """A threshold fixed by the user."""
+        return cls(value=as_positive_float("value", value, allow_zero=True), method="given")
+
+
+def _as_records(statistics: np.ndarray | Sequence[np.ndarray], name: str) -> list[np.ndarray]:
+    if isinstance(statistics, np.ndarray) and statistics.ndim <= 1:
+        records = [statistics]
+    elif isinstance(statistics, np.ndarray) and statistics.ndim == 2 and statistics.shape[1] == 1:
+        records = [statistics[:, 0]]
+    elif isinstance(statistics, np.ndarray):
+        raise ShapeError(
+            f"{name}: expected a 1-D statistic or a list of 1-D statistics, got {statistics.shape}"
+        )
+    else:
+        records = list(statistics)
+    if not records:
+        raise InsufficientDataError(f"{name}: no healthy records given")
+    checked = []
+    for index, record in enumerate(records):
+        array = as_float_array(f"{name}[{index}]", record, finite=False)
+        array = array.reshape(-1) if array.ndim == 2 and array.shape[1] == 1 else array
+        if array.ndim != 1:
+            raise ShapeError(f"{name}[{index}]: expected a 1-D statistic, got shape {array.shape}")
+        if np.any(np.isinf(array)):
+            raise InputValueError(f"{name}[{index}]: contains infinite values")
+        checked.append(array)
+    return checked
+
+
+def segment_maxima(
+    statistics: np.ndarray | Sequence[np.ndarray], dt: float, segment_s: float | None = None
+) -> tuple[np.ndarray, float, float]:
+    """Per-segment maxima of healthy statistics.
+
+    Parameters
+    ----------
+    statistics : array (N,) or sequence of arrays
+        One statistic per healthy record (NaN where undefined).
+    dt : float
+        Sample step in seconds.
+    segment_s : float, optional
+        Segment length; default the length of the shortest record (one maximum per record).
+
+    Returns
+    -------
+    maxima : ndarray
+        One maximum per segment that holds at least half its samples as finite values.
+    segment_s : float
+        The segment length used.
+    hours : float
+        Healthy flight hours covered by finite samples.
+    """
+    records = _as_records(statistics, "statistics")
+    dt = as_positive_float("dt", dt)
+    if segment_s is None:
+        segment_s = min(len(record) for record in records) * dt
+    segment_s = as_positive_float("segment_s", segment_s)
+    length = max(1, round(segment_s / dt))
+    maxima = []
+    finite_samples = 0
+    for record in records:
+        finite_samples += int(np.count_nonzero(np.isfinite(record)))
+        for start in range(0, len(record) - length + 1, length):
+            chunk = record[start : start + length]
+            finite = chunk[np.isfinite(chunk)]
+            if finite.size >= length / 2:
+                maxima.append(float(finite.max()))
+    return np.asarray(maxima), length * dt, finite_samples * dt / 3600.0
+
+
+def calibrate_threshold(
+    statistics: np.ndarray | Sequence[np.ndarray],
+    dt: float,
+    far_per_hour: float = 0.01,
+    *,
+    method: str = "gumbel",
+    segment_s: float | None = None,
+    margin: float = 1.2,
+) -> Threshold:
+    """Set a threshold from healthy statistics for a false-alarm rate per flight hour.
+
+    See the module docstring for the three methods. Healthy records must not be the identification data.
+
+    Parameters
+    ----------
+    statistics : array (N,) or sequence of arrays
+        Healthy monitoring statistics, one per flight (or one long record).
+    dt : float
+        Sample step (s).
+    far_per_hour : float
+        Target false alarms per flight hour (``method`` gumbel/quantile).
+    method : {"gumbel", "quantile", "margin"}
+    segment_s : float, optional
+        Segment length for the maxima (default: one segment per record).
+    margin : float
+        Factor over the largest healthy maximum (``method="margin"``).
+
+    Returns
+    -------
+    Threshold
+
+    Raises
+    ------
+    InsufficientDataError
+        Fewer than 5 segment maxima (gumbel), or fewer than ``1/p`` (quantile).
+    """
+    if method not in _METHODS:
+        raise InputValueError(f"method: must be one of {', '.join(_METHODS)}, got {method!r}")
+    far_per_hour = as_positive_float("far_per_hour", far_per_hour)
+    maxima, segment_s, hours = segment_maxima(statistics, dt, segment_s)
+    if maxima.size == 0:
+        raise InsufficientDataError("statistics: no segment holds enough finite samples")
+    observed = float(maxima.max())
+    probability = far_per_hour * segment_s / 3600.0
+    if probability >= 1.0:
+        raise InputValueError(
+            f"far_per_hour: {far_per_hour} alarms/h means at least one alarm per {segment_s:g}-s segment"
+        )
+    parameters: dict[str, float] = {"observed_max": observed, "segment_probability": probability}
+    if method == "gumbel":
+        if maxima.size < 5:
+            raise InsufficientDataError(
+                f"statistics: a Gumbel fit needs at least 5 segment maxima, got {maxima.size}; "
+                "give more healthy flights or a shorter segment_s"
+            )
+        if np.ptp(maxima) == 0:
+            value = observed
+            parameters.update(loc=observed, scale=0.0)
+        else:
+            loc, scale = scipy.stats.gumbel_r.fit(maxima)
+            value = float(scipy.stats.gumbel_r.isf(probability, loc=loc, scale=scale))
+            parameters.update(loc=float(loc), scale=float(scale))
+    elif method == "quantile":
+        if maxima.size * probability < 1.0:
+            raise InsufficientDataError(
+                f"statistics: an empirical quantile at exceedance {probability:.3g} needs at least "
+                f"{int(np.ceil(1 / probability))} segments, got {maxima.size}; use method='gumbel'"
+            )
+        value = float(np.quantile(maxima, 1.0 - probability))
+    else:
+        margin = as_positive_float("margin", margin)
+        value = margin * observed
+        parameters["margin"] = margin
+    return Threshold(
+        value=value,
+        method=method,
+        far_per_hour=far_per_hour if method != "margin" else None,
+        healthy_hours=hours,
+        segments=int(maxima.size),
+        segment_s=segment_s,
+        parameters=parameters,
+    )
+
+
+def _threshold_values(threshold: float | Threshold | np.ndarray, columns: int) -> np.ndarray:
+    value = threshold.value if isinstance(threshold, Threshold) else threshold
+    values = as_float_array("threshold", value).reshape(-1)
+    if values.size == 1:
+        values = np.full(columns, values[0])
+    if values.size != columns:
+        raise ShapeError(f"threshold: expected 1 or {columns} values (one per column), got {values.size}")
+    return values
+
+
+def alarm_mask(
+    statistic: np.ndarray, threshold: float | Threshold | np.ndarray, persistence: int = 1
+) -> np.ndarray:
+    """Samples at which the alarm is raised.
+
+    The alarm is on at sample ``k`` when the statistic exceeded the threshold at each of the samples
+    ``k - persistence + 1 .. k`` (NaN never exceeds). For a 2-D statistic ``(N, c)`` (one column per
+    residual) the alarm is on when any column's alarm is on; ``threshold`` is then a scalar or ``(c,)``.
+
+    Returns
+    -------
+    ndarray of bool, shape (N,)
+    """
+    values = as_float_array("statistic", statistic, finite=False)
+    if values.ndim == 1:
+        values = values[:, None]
+    if values.ndim != 2:
+        raise ShapeError(f"statistic: expected shape (N,) or (N, c), got {values.shape}")
+    persistence = as_int("persistence", persistence, minimum=1)
+    limits = _threshold_values(threshold, values.shape[1])
+    with np.errstate(invalid="ignore"):
+        above = values > limits[None, :]
+    if persistence > 1:
+        counts = np.cumsum(above, axis=0, dtype=np.int64)
+        held = counts.copy()
+        held[persistence:] -= counts[:-persistence]
+        above = held >= persistence
+    return np.any(above, axis=1)
+
+
+def alarm_onsets(mask: np.ndarray) -> np.ndarray:
+    """Indices at which an alarm episode starts (rising edges of ``mask``)."""
+    flags = np.asarray(mask, dtype=bool).reshape(-1)
+    return np.flatnonzero(flags & ~np.concatenate(([False], flags[:-1])))
+
+
+@dataclass(frozen=True)
+class Detection:
+    """Detection figures of one monitored record.
+
+    Attributes
+    ----------
+    onset_s : float or None
+        Fault onset (None for a healthy record).
+    detected_s : float or None
+        First time at or after the onset at which the alarm is on.
+    delay_s : float or None
+        ``detected_s - onset_s``.
+    false_alarms_before_onset : int
+        Alarm episodes that start before the onset (all episodes for a healthy record).
+    first_alarm_s : float or None
+        The first alarm of the record, whatever its cause.
+    """
+
+    onset_s: float | None
+    detected_s: float | None
+    delay_s: float | None
+    false_alarms_before_onset: int
+    first_alarm_s: float | None
+
+    def to_dict(self) -> dict[str, Any]:
+        """A JSON-ready dict."""
+        return {
+            "onset_s": self.onset_s,
+            "detected_s": self.detected_s,
+            "delay_s": self.delay_s,
+            "false_alarms_before_onset": self.false_alarms_before_onset,
+            "first_alarm_s": self.first_alarm_s,
+        }
+
+
+def evaluate_detection(
+    t: np.ndarray,
+    statistic: np.ndarray,
+    threshold: float | Threshold | np.ndarray,
+    onset_s: float | None = None,
+    *,
+    persistence: int = 1,
+) -> Detection:
+    """First detection time, delay and false alarms of a monitored record.
+
+    Parameters
+    ----------
+    t : array (N,)
+        Time (s) of each sample.
+    statistic : array (N,) or (N, c)
+        Monitoring statistic, NaN where undefined. Use a causal (trailing) statistic here: a forward
+        window (paper 1 eq. 23 as printed) looks ahead and would report detections before the fault.
+    threshold : float, Threshold or array (c,)
+    onset_s : float, optional
+        Fault onset; None for a healthy record.
+    persistence : int
+        Consecutive samples above threshold needed to raise the alarm.
+    """
+    times = as_float_array("t", t, ndim=1)
+    mask = alarm_mask(statistic, threshold, persistence)
+    if mask.shape[0] != times.shape[0]:
+        raise ShapeError(f"statistic: has {mask.shape[0]} samples but t has {times.shape[0]}")
+    onsets = alarm_onsets(mask)
+    first = float(times[onsets[0]]) if onsets.size else None
+    if onset_s is None:
+        return Detection(None, None, None, int(onsets.size), first)
+    onset_s = float(onset_s)
+    false_alarms = int(np.count_nonzero(times[onsets] < onset_s))
+    after = np.flatnonzero(mask & (times >= onset_s))
+    detected = float(times[after[0]]) if after.size else None
+    delay = None if detected is None else detected - onset_s
+    return Detection(onset_s, detected, delay, false_alarms, first)
