@@ -17,7 +17,22 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from aerofdi import errors
-from aerofdi.lti import zoh_discretize
+from aerofdi.lti import (
+    EraResult,
+    block_toeplitz,
+    era,
+    invariant_zeros,
+    is_iso_observable,
+    is_left_invertible,
+    markov_parameters,
+    minimal_delay,
+    minimal_realization,
+    observability_matrix,
+    psi,
+    relative_degree,
+    zoh_discretize,
+)
+from aerofdi.reconstruction import InputReconstructor
 
 try:
     __version__ = version("aerofdi")
@@ -25,4 +40,19 @@ except PackageNotFoundError:  # running from a source tree that is not installed
     __version__ = "0.0.0+unknown"
 
 __all__ = ["__version__", "errors"]
-__all__ += ["zoh_discretize"]  # aerofdi.lti
+__all__ += [  # aerofdi.lti, aerofdi.reconstruction
+    "EraResult",
+    "InputReconstructor",
+    "block_toeplitz",
+    "era",
+    "invariant_zeros",
+    "is_iso_observable",
+    "is_left_invertible",
+    "markov_parameters",
+    "minimal_delay",
+    "minimal_realization",
+    "observability_matrix",
+    "psi",
+    "relative_degree",
+    "zoh_discretize",
+]

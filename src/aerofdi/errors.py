@@ -29,6 +29,7 @@ __all__ = [
     "ModelFileError",
     "NonFiniteError",
     "NotExcitedError",
+    "NotLeftInvertibleError",
     "ScenarioError",
     "ShapeError",
     "SimulationError",
@@ -62,6 +63,10 @@ class InsufficientDataError(InputValueError):
 
 class NotExcitedError(InputValueError):
     """The data do not excite the model: a constant signal or singular normal equations."""
+
+
+class NotLeftInvertibleError(InputValueError):
+    """A system (or its Markov parameters) is not l-delay left invertible: inputs cannot be reconstructed."""
 
 
 class TimeBaseError(InputValueError):
