@@ -23,7 +23,10 @@ import scipy.linalg
 from aerofdi._validate import as_positive_float, as_state_space
 from aerofdi.errors import InputValueError
 
-__all__ = ["invariant_zeros", "minimal_realization"]
+__all__ = ["ZERO_RANK_TOL", "invariant_zeros", "minimal_realization"]
+
+#: Default rank tolerance of :func:`invariant_zeros` (see its ``tol``).
+ZERO_RANK_TOL = 1e-10
 
 _REDUCTION_JOBS = {"both": "M", "unobservable": "O", "uncontrollable": "C"}
 
@@ -39,7 +42,9 @@ def _slycot() -> Any:
     return slycot
 
 
-def invariant_zeros(A: Any, B: Any = None, C: Any = None, D: Any = None, *, tol: float = 0.0) -> np.ndarray:
+def invariant_zeros(
+    A: Any, B: Any = None, C: Any = None, D: Any = None, *, tol: float = ZERO_RANK_TOL
+) -> np.ndarray:
     """Finite invariant zeros of :math:`(A, B, C, D)`, square or not.
 
     The zeros are the finite values where the Rosenbrock system matrix of paper 2, Theorem 1(iii),
@@ -54,8 +59,11 @@ def invariant_zeros(A: Any, B: Any = None, C: Any = None, D: Any = None, *, tol:
     B, C, D : array_like
         ``(n, m)``, ``(p, n)``, ``(p, m)``; ``D`` defaults to zero.
     tol : float
-        Rank tolerance passed to SLICOT ``AB08ND`` (0: its default, ``n**2 * eps`` scaled by the
-        Frobenius norm of the system matrix).
+        Rank tolerance of SLICOT ``AB08ND`` (a reciprocal condition number threshold of its rank
+        decisions), default :data:`ZERO_RANK_TOL` = 1e-10. Zeros of a non-square system are not generic:
+        round-off alone destroys them, and ``AB08ND``'s own default (``tol=0``, machine-precision rank
+        decisions — what python-control uses) misses many of them. 1e-10 keeps zeros whose rank drop is
+        exact up to round-off and creates none for generic systems.
 
     Returns
     -------
