@@ -28,7 +28,9 @@ Tolerances
 * Rank decisions (``k = rank M~_{r,l}`` and the pseudo-inverse of :math:`Q^T\\Psi`): singular values above
   ``rtol`` (default 1e-10) times the largest count (see :mod:`aerofdi._linalg`).
 * :class:`~aerofdi.errors.IllConditionedWarning` when the retained part of :math:`Q^T\\Psi` has condition
-  number above :data:`CONDITION_WARNING` (1e10).
+  number above :data:`CONDITION_WARNING` (1e8; the rank rule caps it at ``1 / rtol`` = 1e10): the
+  estimate then amplifies output noise by up to that factor. Paper 2 (Section I) notes that the ERA
+  estimate :math:`L_r` lowers this condition number compared with the true :math:`\\Gamma_r`.
 * :class:`~aerofdi.errors.UnitCircleZeroWarning` when a zero satisfies
   :math:`|\\ln|z|| \\le \\ln 2 / (r + 1)` (default ``unit_circle_tol``): over one window the unobservable
   error component neither halves nor doubles, so no choice of the sample kept removes it.
@@ -57,9 +59,9 @@ from aerofdi.errors import (
 from aerofdi.lti import _leading_gamma, _system_and_params, _toeplitz, markov_parameters, observability_matrix
 from aerofdi.zeros import invariant_zeros, minimal_realization
 
-__all__ = ["CONDITION_WARNING", "InputReconstructor"]
+__all__ = ["CONDITION_WARNING", "InputReconstructor", "auto_position"]
 
-CONDITION_WARNING = 1e10
+CONDITION_WARNING = 1e8
 
 Position = int | Literal["auto", "latest", "earliest", "mean"]
 
