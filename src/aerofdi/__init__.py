@@ -17,6 +17,7 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from aerofdi import errors
+from aerofdi.laurent import laurent_coefficients
 from aerofdi.lti import (
     EraResult,
     block_toeplitz,
@@ -33,6 +34,8 @@ from aerofdi.lti import (
     zoh_discretize,
 )
 from aerofdi.reconstruction import InputReconstructor
+from aerofdi.residuals import MonitorStep, OnlineMonitor, windowed_norm
+from aerofdi.transmissibility import Transmissibility
 
 try:
     __version__ = version("aerofdi")
@@ -55,4 +58,11 @@ __all__ += [  # aerofdi.lti, aerofdi.reconstruction
     "psi",
     "relative_degree",
     "zoh_discretize",
+]
+__all__ += [  # aerofdi.transmissibility, aerofdi.residuals, aerofdi.laurent
+    "MonitorStep",
+    "OnlineMonitor",
+    "Transmissibility",
+    "laurent_coefficients",
+    "windowed_norm",
 ]

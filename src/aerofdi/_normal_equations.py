@@ -1,0 +1,275 @@
+"""Normal equations of the noncausal FIR least-squares problem without the regressor (private).
+
+Paper 1 identifies :math:`\\theta_{r,d} = [H_{-d} \\cdots H_r]` by minimizing the cost of eq. (18),
+
+.. math:: V = \\frac{1}{\\ell-d-r+1} \\sum_{k=r}^{\\ell-d}
+          \\Big\\| y_o(k) - \\sum_{j=-d}^{r} H_j y_i(k-j) \\Big\\|_2^2,
+
+a linear least-squares problem whose regressor row at sample ``k`` is
+:math:`\\phi(k) = [y_i(k+d); y_i(k+d-1); \\dots; y_i(k-r)]`, i.e. block ``a = j + d`` of ``phi(k)`` is
+``y_i(k + d - a)``. The explicit regressor ``Phi`` has ``M = N - r - d`` rows and ``(r+d+1) m`` columns;
+this module never forms it.
+
+Layout: parameter index ``a * m + c`` (lag block ``a = j + d``, pseudo-input channel ``c``); ``theta`` is
+``((r+d+1) m, q)``, so ``theta[a*m + c, o] = H_{a-d}[o, c]``.
+
+Normal matrix. With ``u = y_i``, ``L = r + d + 1`` and ``t = k + d`` running over ``L-1 .. N-1``,
+
+.. math:: R_{ab} = \\sum_{t=L-1}^{N-1} u(t-a) u(t-b)^T,
+
+so ``R`` is block Toeplitz up to edge terms: the first block row is a "valid" cross-correlation of ``u``
+with ``u[L-1:]`` (FFT), and every other block follows from the exact edge recursion
+
+.. math:: R_{a+1,b+1} = R_{ab} + u(L-2-a) u(L-2-b)^T - u(N-1-a) u(N-1-b)^T.
+
+``Phi^T Y`` is one valid cross-correlation of ``u`` with ``y_o[r : N-d]`` — no edge terms at all.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import scipy.fft
+import scipy.linalg
+import scipy.linalg.blas
+import scipy.linalg.lapack
+
+from aerofdi._fir import predict_rows
+
+__all__ = [
+    "EquilibratedCholesky",
+    "LaggedProducts",
+    "normal_equations",
+    "normal_matrix",
+    "regressor_correlation",
+    "valid_cross_correlation",
+]
+
+# Below this many multiply-adds (lags x rows) a direct sum is cheaper than the FFT.
+_DIRECT_WORK = 200_000
+
+
+class LaggedProducts:
+    """Lagged products of one pseudo-input block ``u``, sharing one FFT of ``u`` between all of them.
+
+    Every quantity of the fit is a correlation or a convolution with ``u``: the first block row of
+    ``Phi^T Phi``, ``Phi^T Y``, the residual of the refinement step (an FIR filter of ``u``) and its
+    gradient ``Phi^T e``. A circular transform of length ``nfft >= N`` gives all of them without
+    wrap-around on the rows that are kept, so ``u`` is transformed once.
+
+    Parameters
+    ----------
+    u : ndarray, shape (N, m)
+    r, d : int
+    """
+
+    def __init__(self, u: np.ndarray, r: int, d: int) -> None:
+        self.u = u
+        self.r, self.d = r, d
+        self.lags = r + d + 1
+        self.n_total, self.m = u.shape
+        self.direct = self.lags * self.n_total <= _DIRECT_WORK
+        if not self.direct:
+            # Channel-major copies: transforms along contiguous memory are ~2.5x faster.
+            # nfft >= N + L - 1: the autocorrelation at lags |tau| <= L-1 does not wrap around either.
+            self.nfft = scipy.fft.next_fast_len(self.n_total + self.lags - 1, real=True)
+            self.spectrum = scipy.fft.rfft(np.ascontiguousarray(u.T), self.nfft, axis=-1)  # (m, nf)
+
+    def correlate(self, segment: np.ndarray) -> np.ndarray:
+        """Valid cross-correlation ``c[n] = sum_s u(n + s) segment(s)^T``, ``n = 0 .. N - M``.
+
+        Parameters
+        ----------
+        segment : ndarray, shape (M, ms), ``M <= N``
+
+        Returns
+        -------
+        ndarray, shape (N - M + 1, m, ms)
+        """
+        n_seg, ms = segment.shape
+        count = self.n_total - n_seg + 1
+        if self.direct:
+            out = np.empty((count, self.m, ms))
+            for n in range(count):
+                out[n] = self.u[n : n + n_seg].T @ segment
+            return out
+        # Circular correlation of length nfft >= N: no wrap-around for n + s <= N - 1.
+        conjugate = np.conj(scipy.fft.rfft(np.ascontiguousarray(segment.T), self.nfft, axis=-1))  # (ms, nf)
+        out = np.empty((self.m, ms, count))
+        if self.m * ms <= 16:
+            product = self.spectrum[:, None, :] * conjugate[None, :, :]
+            out[:] = scipy.fft.irfft(product, self.nfft, axis=-1)[..., :count]
+        else:  # bound the memory at (ms, nfft/2) complex per channel
+            for a in range(self.m):
+                out[a] = scipy.fft.irfft(self.spectrum[a] * conjugate, self.nfft, axis=-1)[:, :count]
+        return out.transpose(2, 0, 1)
+
+    def regressor_product(self, signal: np.ndarray) -> np.ndarray:
+        """``Phi^T S`` for a block ``signal`` with one row per residual row ``k = r .. N-1-d``.
+
+        Returns
+        -------
+        ndarray, shape ((r+d+1) m, q)
+            Row ``a*m + c`` is ``sum_k u_c(k + d - a) signal(k)``.
+        """
+        correlation = self.correlate(signal)  # (L, m, q); lag block a sits at n = L-1-a
+        return correlation[::-1].reshape(self.lags * self.m, signal.shape[1])
+
+    def filter(self, coefficients: np.ndarray) -> np.ndarray:
+        """The FIR prediction of eq. (14) on the residual rows, ``(N - r - d, q)``.
+
+        ``sum_a H_{a-d} u(k + d - a)`` is a convolution of each channel with the lag-ordered
+        coefficients; circular convolution of length ``nfft >= N`` is exact on rows ``L-1 .. N-1``.
+        """
+        if self.direct:
+            return predict_rows(self.u, coefficients)
+        transfer = scipy.fft.rfft(np.ascontiguousarray(coefficients.transpose(1, 2, 0)), self.nfft, axis=-1)
+        product = np.einsum("cf,ocf->of", self.spectrum, transfer)  # (q, nf): sum over channels
+        return scipy.fft.irfft(product, self.nfft, axis=-1)[:, self.lags - 1 : self.n_total].T
+
+    def autocorrelation(self) -> np.ndarray:
+        """``T(tau) = sum_{s=0}^{N-1-tau} u(s + tau) u(s)^T`` for ``tau = -(L-1) .. L-1``.
+
+        Returns
+        -------
+        ndarray, shape (2L - 1, m, m)
+            Entry ``tau + L - 1`` is ``T(tau)`` (``T(-tau) = T(tau)^T``).
+        """
+        lags, m, u = self.lags, self.m, self.u
+        out = np.empty((2 * lags - 1, m, m))
+        if self.direct:
+            for tau in range(lags):
+                value = u[tau:].T @ u[: self.n_total - tau]
+                out[lags - 1 + tau] = value
+                out[lags - 1 - tau] = value.T
+            return out
+        rows, cols = np.triu_indices(m)  # c_ab(tau) for a <= b covers both signs of tau
+        product = self.spectrum[rows] * np.conj(self.spectrum[cols])
+        circular = scipy.fft.irfft(product, self.nfft, axis=-1)
+        positive = circular[:, :lags]  # c_ab(tau), tau = 0 .. L-1
+        negative = circular[:, self.nfft - lags + 1 :][:, ::-1]  # c_ab(-tau), tau = 1 .. L-1 -> index tau-1
+        out[lags - 1 :, rows, cols] = positive.T
+        out[lags - 1 :, cols, rows] = np.concatenate((positive[:, :1], negative), axis=1).T
+        out[: lags - 1, rows, cols] = negative[:, ::-1].T
+        out[: lags - 1, cols, rows] = positive[:, 1:][:, ::-1].T
+        return out
+
+    def normal_matrix(self) -> np.ndarray:
+        """``Phi^T Phi``: a block Toeplitz matrix of full-record correlations minus two edge terms.
+
+        With ``T(tau) = sum_{s=0}^{N-1-tau} u(s + tau) u(s)^T`` (all products at lag ``tau``),
+
+        .. math:: R_{ab} = T(b - a) - (W_h^T W_h)_{ab} - (W_t^T W_t)_{ab},
+
+        where ``W_h[p, a] = u(p - a)`` for ``0 <= a <= p <= L-2`` (the products with ``t < L-1`` that
+        the residual rows never see) and ``W_t[p, a] = u(N + p - a)`` for ``a > p`` (those past the
+        end), both ``(L-1) x L m``: the edge corrections are exact and cost one small ``syrk``.
+
+        Returns
+        -------
+        ndarray, shape ((r+d+1) m, (r+d+1) m)
+        """
+        u, lags, m, n_total = self.u, self.lags, self.m, self.n_total
+        stacked = self.autocorrelation()  # (2L-1, m, m), T(-(L-1)) .. T(L-1)
+        # blocks[a, b] = T(b - a) = stacked[b - a + L - 1]: row a is the window starting at L-1-a.
+        windows = np.lib.stride_tricks.sliding_window_view(stacked, lags, axis=0)  # (L, m, m, L)
+        normal = np.ascontiguousarray(windows[::-1].transpose(0, 1, 3, 2)).reshape(lags * m, lags * m)
+        if lags == 1:
+            return normal
+        zeros = np.zeros((lags, m))
+        # W_h[p, a] = hp[L + p - a] with hp = [0 (L rows); u(0..L-2)]; W_t[p, a] = tp[L-1+p-a] with
+        # tp = [u(N-L+1..N-1); 0 (L rows)]. Both are reversed sliding windows.
+        edges = np.empty((2 * (lags - 1), lags, m))
+        head_source = np.concatenate((zeros, u[: lags - 1]))[::-1]  # index L-2-p+a gives u(p-a)
+        head_windows = np.lib.stride_tricks.sliding_window_view(head_source, lags, axis=0)  # (L, m, L)
+        edges[: lags - 1] = head_windows[lags - 2 :: -1].transpose(0, 2, 1)
+        tail_source = np.concatenate((u[n_total - lags + 1 :], zeros))[::-1]
+        tail_windows = np.lib.stride_tricks.sliding_window_view(tail_source, lags, axis=0)
+        # tail_source[i] = tp[2L-2-i]; W_t[p, a] = tp[L-1+p-a] = tail_source[L-1-p+a]
+        edges[lags - 1 :] = tail_windows[lags - 1 : 0 : -1].transpose(0, 2, 1)
+        flat = edges.reshape(2 * (lags - 1), lags * m)
+        correction = scipy.linalg.blas.dsyrk(1.0, flat, trans=1, lower=0)  # upper triangle of W^T W
+        correction = np.triu(correction) + np.triu(correction, 1).T
+        normal -= correction
+        return normal
+
+
+def valid_cross_correlation(x: np.ndarray, segment: np.ndarray) -> np.ndarray:
+    """Valid-mode cross-correlation ``c[n] = sum_s x(n + s) segment(s)^T`` (shape ``(N-M+1, mx, ms)``)."""
+    n_lags = x.shape[0] - segment.shape[0] + 1
+    return LaggedProducts(x, n_lags - 1, 0).correlate(segment)
+
+
+def regressor_correlation(u: np.ndarray, signal: np.ndarray, r: int, d: int) -> np.ndarray:
+    """``Phi^T S`` for the regressor of eq. (14); ``signal`` has one row per residual row ``k = r..N-1-d``."""
+    return LaggedProducts(u, r, d).regressor_product(signal)
+
+
+def normal_matrix(u: np.ndarray, r: int, d: int) -> np.ndarray:
+    """``Phi^T Phi`` for the regressor of eq. (14), from correlations and exact edge terms."""
+    return LaggedProducts(u, r, d).normal_matrix()
+
+
+def normal_equations(
+    u: np.ndarray, y: np.ndarray, r: int, d: int, products: LaggedProducts | None = None
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``(Phi^T Phi, Phi^T Y, diag(Y^T Y))`` of the least-squares problem of eqs. (18)–(19).
+
+    Parameters
+    ----------
+    u : ndarray, shape (N, m)
+        Pseudo-inputs ``y_i``.
+    y : ndarray, shape (N, q)
+        Pseudo-outputs ``y_o``; only rows ``r .. N-1-d`` enter.
+    r, d : int
+    products : LaggedProducts, optional
+        Reuse the FFT of ``u``.
+
+    Returns
+    -------
+    normal : ndarray, shape (n, n)
+    cross : ndarray, shape (n, q)
+    output_energy : ndarray, shape (q,)
+        ``sum_k y_o(k)^2`` over the residual rows, per pseudo-output.
+    """
+    products = LaggedProducts(u, r, d) if products is None else products
+    target = y[r : u.shape[0] - d]
+    return (
+        products.normal_matrix(),
+        products.regressor_product(target),
+        np.einsum("ko,ko->o", target, target),
+    )
+
+
+class EquilibratedCholesky:
+    """Cholesky solver for ``R x = b`` after symmetric diagonal (Jacobi) equilibration.
+
+    ``D R D`` with ``D = diag(R)^{-1/2}`` has a unit diagonal, so channels in different units (and
+    the alpha scaling of Section III) do not degrade the factorization; the condition number reported
+    is that of the equilibrated matrix (LAPACK ``dpocon`` 1-norm estimate).
+
+    Parameters
+    ----------
+    normal : ndarray, shape (n, n)
+        Symmetric positive (semi)definite normal matrix.
+
+    Raises
+    ------
+    numpy.linalg.LinAlgError
+        If a diagonal entry is not positive or the factorization fails.
+    """
+
+    def __init__(self, normal: np.ndarray) -> None:
+        diagonal = np.diag(normal).copy()
+        if not np.all(diagonal > 0):
+            raise np.linalg.LinAlgError("normal matrix has a zero (or negative) diagonal entry")
+        self.scale = 1.0 / np.sqrt(diagonal)
+        system = self.scale[:, None] * normal * self.scale[None, :]
+        norm_1 = float(np.abs(system).sum(axis=0).max())
+        self.cholesky = scipy.linalg.cho_factor(system, lower=False, check_finite=False)
+        rcond, _ = scipy.linalg.lapack.dpocon(self.cholesky[0], norm_1, uplo="U")
+        self.condition_number = float(np.inf if rcond <= 0 else 1.0 / rcond)
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        """``R^{-1} rhs`` for ``rhs`` of shape ``(n,)`` or ``(n, q)``."""
+        scale = self.scale if rhs.ndim == 1 else self.scale[:, None]
+        return scale * scipy.linalg.cho_solve(self.cholesky, scale * rhs, check_finite=False)
