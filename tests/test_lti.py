@@ -257,3 +257,23 @@ def test_bad_inputs_name_the_argument():
     A_nan[0, 0] = np.nan
     with pytest.raises(err.NonFiniteError, match=r"^A:"):
         lti.is_iso_observable(A_nan, B, C, D, 1, 3)
+
+
+@pytest.mark.parametrize(
+    "module_name",
+    [
+        "aerofdi.lti",
+        "aerofdi.era",
+        "aerofdi.zeros",
+        "aerofdi.reconstruction",
+        "aerofdi.studies.paper2_examples",
+    ],
+)
+def test_docstring_examples_run(module_name):
+    import doctest
+    import importlib
+
+    failures, _ = doctest.testmod(
+        importlib.import_module(module_name), optionflags=doctest.NORMALIZE_WHITESPACE
+    )
+    assert failures == 0

@@ -47,3 +47,14 @@ def test_zoh_rejects_bad_dt_and_shapes():
     A_bad[1, 1] = np.nan
     with pytest.raises(err.NonFiniteError, match=r"^A:"):
         zoh_discretize(A_bad, B, C, D, dt=0.1)
+
+
+def test_zoh_statespace_with_positional_dt():
+    sys = control.ss([[-1.0, 0.5], [0.0, -3.0]], [[1.0], [2.0]], [[1.0, 1.0]], [[0.5]])
+    by_keyword = zoh_discretize(sys, dt=0.05)
+    positional = zoh_discretize(sys, 0.05)
+    for a, b in zip(by_keyword, positional, strict=True):
+        np.testing.assert_array_equal(a, b)
+    reference = control.c2d(sys, 0.05, method="zoh")
+    np.testing.assert_allclose(positional[0], reference.A, rtol=1e-12)
+    np.testing.assert_allclose(positional[1], reference.B, rtol=1e-12)

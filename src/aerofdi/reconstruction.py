@@ -53,6 +53,7 @@ from aerofdi.errors import (
     IllConditionedWarning,
     InputValueError,
     InsufficientDataError,
+    NotExcitedError,
     ShapeError,
     UnitCircleZeroWarning,
 )
@@ -256,8 +257,10 @@ class InputReconstructor:
 
         Notes
         -----
-        The zeros are those of the ERA realization of ``H`` (order ``n`` = the number of columns of
-        ``gamma``); ``None`` when ``H`` is too short for that realization.
+        ``x0_hat`` of :meth:`estimate` is in the state basis of ``gamma`` (for the ERA default, the
+        balanced basis of the realization, which has no physical meaning; ``gamma @ x0_hat`` is the free
+        response). The zeros are those of the ERA realization of ``H`` (with the given ``gamma``: an ERA
+        of ``H`` with its default sizes and order rule), ``None`` when ``H`` is too short for it.
         """
         H = as_markov("H", H)
         r = as_int("r", r, minimum=0)
@@ -278,7 +281,7 @@ class InputReconstructor:
             gamma, zeros = realization.gamma, invariant_zeros(realization)
         else:
             gamma = as_float_array("gamma", gamma, ndim=2)
-            zeros = _zeros_of_markov(H, gamma.shape[1])
+            zeros = _zeros_of_markov(H, era_rtol)
         return cls(H, gamma, r, l, zeros=zeros, rtol=rtol, unit_circle_tol=unit_circle_tol)
 
     def _build_gain(self) -> None:
@@ -498,12 +501,11 @@ def _is_system_object(value: Any) -> bool:
     return all(hasattr(value, name) for name in ("A", "B", "C", "D")) and not isinstance(value, np.ndarray)
 
 
-def _zeros_of_markov(H: np.ndarray, order: int) -> np.ndarray | None:
-    """Zeros of the order-``order`` ERA realization of ``H``, or ``None`` if ``H`` is too short."""
-    count, p, m = H.shape
-    if count < 3:
+def _zeros_of_markov(H: np.ndarray, rtol: float) -> np.ndarray | None:
+    """Zeros of the ERA realization of ``H`` (order by the ERA rule), ``None`` if it cannot be built."""
+    if H.shape[0] < 3:
         return None
-    rows = (count - 3) // 2
-    if order > min(p * (rows + 1), m * (count - 3 - rows + 1)):
+    try:
+        return invariant_zeros(era(H, rtol=rtol))
+    except NotExcitedError:
         return None
-    return invariant_zeros(era(H, order=order))
