@@ -223,6 +223,8 @@ def test_properties_and_statespace_input():
     rec = af.InputReconstructor.from_system(sys, r=9, l=2)
     positional = af.InputReconstructor.from_system(sys, 9, 2)
     np.testing.assert_array_equal(rec.gain, positional.gain)
+    only_r = af.InputReconstructor.from_system(sys, 9)
+    assert (only_r.r, only_r.l) == (9, 2)
     assert (rec.n, rec.p, rec.m, rec.r, rec.l) == (5, 3, 2, 9, 2)
     assert rec.gain.shape == (5 + 2 * 8, 3 * 10)
     assert rec.k == np.linalg.matrix_rank(af.block_toeplitz(af.markov_parameters(sys, 2), 1, 1))  # eq. (11)

@@ -46,7 +46,14 @@ import numpy as np
 import scipy.signal
 
 from aerofdi._linalg import DEFAULT_RANK_RTOL, check_rtol, left_null_basis, rank_from_singular_values
-from aerofdi._validate import as_float_array, as_int, as_markov, as_positive_float, as_signal_block
+from aerofdi._validate import (
+    _is_state_space,
+    as_float_array,
+    as_int,
+    as_markov,
+    as_positive_float,
+    as_signal_block,
+)
 from aerofdi.era import ERA_ORDER_RTOL, era
 from aerofdi.errors import (
     ConfigurationError,
@@ -206,11 +213,14 @@ class InputReconstructor:
         rtol, unit_circle_tol : float
             See the class.
         """
-        if _is_system_object(A):  # from_system(sys, r, l): positional r, l land in the B, C slots
+        if _is_state_space(A):  # from_system(sys, r, l): positional r, l land in the B, C slots
             extra = [value for value in (B, C, D) if value is not None]
             if len(extra) > 2:
                 raise InputValueError("B, C, D: must be omitted when A is a StateSpace object")
-            r, l = (*extra, r, l)[:2] if len(extra) == 2 else ((extra[0], l) if extra else (r, l))
+            if extra:
+                r = extra[0]
+            if len(extra) == 2:
+                l = extra[1]
             B = C = D = None
         (A, B, C, D), _ = _system_and_params(A, B, C, D, ())
         r = as_int("r", r, minimum=0)
@@ -495,10 +505,6 @@ class InputReconstructor:
             f"InputReconstructor(n={self._n}, p={self._p}, m={self._m}, r={self._r}, l={self._l}, "
             f"k={self._k}, rank_deficiency={self._rank_deficiency}, zeros={self._zeros})"
         )
-
-
-def _is_system_object(value: Any) -> bool:
-    return all(hasattr(value, name) for name in ("A", "B", "C", "D")) and not isinstance(value, np.ndarray)
 
 
 def _zeros_of_markov(H: np.ndarray, rtol: float) -> np.ndarray | None:
