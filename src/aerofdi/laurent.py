@@ -15,16 +15,19 @@ truth for identified coefficients (paper 1, Fig. 1).
 
 from __future__ import annotations
 
+import warnings
 from typing import Any
 
 import numpy as np
 
 from aerofdi._validate import as_int, as_positive_float, as_state_space
-from aerofdi.errors import ConfigurationError, InputValueError, ShapeError
+from aerofdi.errors import ConfigurationError, IllConditionedWarning, InputValueError, ShapeError
 
 __all__ = ["laurent_coefficients"]
 
 _CHUNK = 8192
+# alpha^j above this at a requested lag loses more than ~6 of the 15-16 digits: warn.
+_AMPLIFICATION_WARNING = 1e6
 
 
 def _system_matrices(system: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -57,34 +60,46 @@ def _indices(name: str, value: Any, outputs: int) -> list[int]:
 
 
 class _Sampler:
-    """Evaluates ``T(rho e^{i w}) = G_o G_i^{-1}`` on unit-circle grids, in chunks."""
+    """Evaluates ``T(rho e^{i w}) = G_o G_i^{-1}`` on circle grids, in chunks.
+
+    ``T(z) = [C_o  D_o] R(z)^{-1} [0; I]`` with the Rosenbrock matrix of the pseudo-input channel
+    ``R(z) = [[zI - A, -B], [C_i, D_i]]``: solving for ``(x, u)`` with ``(zI - A) x = B u`` and
+    ``C_i x + D_i u = y_i`` gives ``u = G_i^{-1} y_i`` and ``y_o = C_o x + D_o u``. ``R(z)`` is singular
+    exactly at the invariant zeros of ``(A, B, C_i, D_i)`` (the poles of ``T``) and stays regular at
+    the plant poles, which cancel in ``T`` — computing ``G_o`` and ``G_i`` separately would fail on a
+    circle through a plant pole (a marginally stable plant, or ``alpha`` equal to a pole modulus).
+    """
 
     def __init__(self, A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, m: int, rho: float):
-        self.A, self.B, self.C, self.D, self.m, self.rho = A, B, C, D, m, rho
-        self.identity = np.eye(A.shape[0])
+        n = A.shape[0]
+        self.m, self.n, self.rho = m, n, rho
+        rosenbrock = np.zeros((n + m, n + m))
+        rosenbrock[:n, :n] = -A
+        rosenbrock[:n, n:] = -B
+        rosenbrock[n:, :n] = C[:m]
+        rosenbrock[n:, n:] = D[:m]
+        self.rosenbrock = rosenbrock
+        self.readout = np.hstack((C[m:], D[m:]))  # (q, n + m)
+        self.rhs = np.vstack((np.zeros((n, m)), np.eye(m)))
 
     def __call__(self, frequencies: np.ndarray) -> np.ndarray:
-        out = np.empty((len(frequencies), self.C.shape[0] - self.m, self.m), dtype=complex)
+        out = np.empty((len(frequencies), self.readout.shape[0], self.m), dtype=complex)
+        diagonal = np.arange(self.n)
         for start in range(0, len(frequencies), _CHUNK):
             z = self.rho * np.exp(1j * frequencies[start : start + _CHUNK])
-            resolvent = np.linalg.solve(z[:, None, None] * self.identity - self.A, self.B)
-            response = self.C @ resolvent + self.D  # (chunk, p_sel, m)
-            g_in, g_out = response[:, : self.m], response[:, self.m :]
-            # T = G_o G_i^{-1}  <=>  T^T = G_i^{-T} G_o^T
-            out[start : start + _CHUNK] = np.linalg.solve(
-                g_in.transpose(0, 2, 1), g_out.transpose(0, 2, 1)
-            ).transpose(0, 2, 1)
+            matrices = np.broadcast_to(self.rosenbrock, (len(z), *self.rosenbrock.shape)).astype(complex)
+            matrices[:, diagonal, diagonal] += z[:, None]
+            solution = np.linalg.solve(matrices, self.rhs)  # (chunk, n + m, m)
+            out[start : start + _CHUNK] = self.readout @ solution
         if not np.all(np.isfinite(out)):
             raise np.linalg.LinAlgError("G_i is singular on the grid")
         return out
 
 
-def _coefficients(samples: np.ndarray, lags: np.ndarray, rho: float) -> tuple[np.ndarray, float]:
-    """``H_j = rho^j ifft(T)[j mod K]`` for the requested lags, and the largest coefficient magnitude."""
+def _scaled_coefficients(samples: np.ndarray, lags: np.ndarray) -> tuple[np.ndarray, float]:
+    """``H_{j,rho} = ifft(T)[j mod K]`` for the requested lags, and the largest magnitude of all."""
     inverse = np.fft.ifft(samples, axis=0)
-    size = samples.shape[0]
-    values = inverse[np.mod(lags, size)] * (rho ** lags.astype(float))[:, None, None]
-    return values, float(np.abs(inverse).max())
+    return inverse[np.mod(lags, samples.shape[0])], float(np.abs(inverse).max())
 
 
 def _zeros_near_circle(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, rho: float) -> str:
@@ -118,8 +133,9 @@ def laurent_coefficients(
     The operator :math:`\\mathcal T(z) = G_o(z) G_i(z)^{-1}` is sampled on ``K`` points of the circle
     :math:`|z| = \\rho` (``rho = 1``, or ``alpha`` for the alpha-scaled form) and the coefficients come
     from an inverse FFT, :math:`H_j = \\rho^j\\, \\mathrm{ifft}(\\mathcal T)[j \\bmod K]`. The grid
-    doubles (reusing the samples already taken) until the requested coefficients change by less than
-    ``tol`` times the largest coefficient between two grids, i.e. until aliasing is negligible; the
+    doubles (reusing the samples already taken) until the requested coefficients of
+    :math:`\\mathcal T(\\rho z)` change by less than ``tol`` times their largest magnitude between two
+    grids, i.e. until aliasing is negligible; the
     coefficients decay geometrically with the distance of the poles of :math:`\\mathcal T` from the
     circle, so a pole on or near it stops convergence and raises.
 
@@ -160,6 +176,12 @@ def laurent_coefficients(
         Continuous-time system; ``G_i`` singular on the circle or ``T`` with a pole on or near it (the
         coefficients do not converge): the message lists the nearest zeros of the pseudo-input channel
         and suggests ``alpha``.
+
+    Warns
+    -----
+    IllConditionedWarning
+        ``alpha^j`` exceeds 1e6 at a requested lag (e.g. ``alpha = 0.9`` with ``d > 130``): the FFT's
+        round-off is amplified by that factor there.
 
     Examples
     --------
@@ -209,7 +231,7 @@ def laurent_coefficients(
 
     try:
         samples = sampler(2 * np.pi * np.arange(size) / size)
-        previous, _ = _coefficients(samples, lags, rho)
+        previous, _ = _scaled_coefficients(samples, lags)
         difference = np.inf
         while True:
             if 2 * size > largest:
@@ -218,11 +240,22 @@ def laurent_coefficients(
             doubled = np.empty((2 * size, *samples.shape[1:]), dtype=complex)
             doubled[0::2], doubled[1::2] = samples, odd
             samples, size = doubled, 2 * size
-            current, scale = _coefficients(samples, lags, rho)
+            current, scale = _scaled_coefficients(samples, lags)
             difference = float(np.abs(current - previous).max()) / max(scale, np.finfo(float).tiny)
             if difference <= tolerance:
                 break
             previous = current
     except np.linalg.LinAlgError:
         raise failure("G_i is singular at a grid point") from None
-    return np.ascontiguousarray(current.real)
+    # H_j = rho^j H_{j,rho}: the expansion of T on the annulus containing |z| = rho.
+    growth = rho ** lags.astype(float)
+    if growth.max() > _AMPLIFICATION_WARNING:
+        worst = int(lags[np.argmax(growth)])
+        warnings.warn(
+            f"alpha: H_j = alpha^j H_(j,alpha) amplifies the round-off of the FFT by alpha^{worst} = "
+            f"{growth.max():.2g} at lag {worst}: coefficients there are accurate to only about "
+            f"{1e-15 * scale * growth.max():.1g} (absolute); use alpha closer to 1 or fewer lags",
+            IllConditionedWarning,
+            stacklevel=2,
+        )
+    return np.ascontiguousarray(current.real * growth[:, None, None])

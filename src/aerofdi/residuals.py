@@ -28,6 +28,10 @@ from aerofdi.errors import ConfigurationError, InsufficientDataError, NonFiniteE
 
 __all__ = ["MonitorStep", "OnlineMonitor", "windowed_norm"]
 
+# The running window sum is recomputed when it drops below this fraction of its peak since the last
+# recomputation (the relative error then stays below ~eps / _REANCHOR_DROP ~ 1e-12).
+_REANCHOR_DROP = 1e-4
+
 
 def _window_sums(values: np.ndarray, width: int) -> np.ndarray:
     """Sums of ``width`` consecutive rows of a nonnegative array, without subtracting prefix sums.
@@ -180,8 +184,9 @@ class OnlineMonitor:
     samples fill the window). The numbers equal the batch path
     (:meth:`Transmissibility.residual` followed by ``windowed_norm(e, w, align="trailing")``) to rounding.
     Each update costs O((r + d + 1) m q) through a ring buffer of the last ``r + d + 1`` samples; the
-    running window sum is recomputed exactly from its buffer every ``w + 1`` samples, so it does not
-    drift on long streams.
+    running window sum is recomputed exactly from its buffer every ``w + 1`` samples (amortized O(1))
+    and whenever it falls far below its recent peak, so it neither drifts on long streams nor cancels
+    after a huge residual leaves the window.
 
     Parameters
     ----------
@@ -227,6 +232,7 @@ class OnlineMonitor:
         self._outputs: deque[np.ndarray] = deque(maxlen=self.d + 1)
         self._squares: deque[float] = deque()
         self._window_sum = 0.0
+        self._peak = 0.0
         self._missing = 0
         self._since_anchor = 0
         self._count = 0
@@ -292,9 +298,14 @@ class OnlineMonitor:
             else:
                 self._window_sum -= old
         self._since_anchor += 1
-        if self._since_anchor > self.w:  # re-anchor: exact sum of the buffer, no drift
+        self._peak = max(self._peak, self._window_sum)
+        # Re-anchor (exact sum of the buffer) every w + 1 samples against drift, and at once when the
+        # running sum has fallen far below its peak: subtracting a huge residual that left the window
+        # would otherwise leave an error of ~eps * peak in a small window sum.
+        if self._since_anchor > self.w or self._window_sum < _REANCHOR_DROP * self._peak:
             self._window_sum = float(np.sum([s for s in self._squares if not np.isnan(s)]))
             self._since_anchor = 0
+            self._peak = self._window_sum
         if len(self._squares) < self.w + 1 or self._missing:
             return float("nan")
         return float(np.sqrt(max(self._window_sum, 0.0)))

@@ -162,16 +162,24 @@ class Transmissibility:
     alpha : float, optional
         Alpha-scaled form of Section III for an operator with a pole on the unit circle:
         :math:`\\mathcal T_\\alpha(z) = \\mathcal T(\\alpha z)`, :math:`H_j = \\alpha^j H_{j,\\alpha}`
-        (``0 < alpha``, ``alpha != 1``; the paper uses ``0 < alpha < 1``, which puts a unit-circle pole
-        in the noncausal part). The model is parametrized by the coefficients :math:`H_{j,\\alpha}` of
-        :math:`\\mathcal T_\\alpha`: the regressor column of :math:`H_{j,\\alpha}` is
-        :math:`\\alpha^j y_i(k - j)` — the data in each prediction window scaled by
-        :math:`\\alpha^{-(\\text{time} - k)}` relative to the predicted sample, which is the local form
-        of :math:`\\tilde y(k) = \\alpha^{-k} y(k)` (that global scaling would overflow on long
-        records). Least squares is invariant under this reparametrization, so without regularization
-        the predictor (and ``coefficients`` = :math:`H_j`) equals the unscaled one up to rounding; what
-        changes is the prior of ``"ridge"``/``"tc"``, which then acts on :math:`H_{j,\\alpha}` — decaying
-        coefficients even where :math:`H_j` do not — and :attr:`coefficients_alpha`.
+        (``0 < alpha``, ``alpha != 1``; the paper's ``0 < alpha < 1`` expands a unit-circle pole into
+        the noncausal part). The model is parametrized by the coefficients :math:`H_{j,\\alpha}` of
+        :math:`\\mathcal T_\\alpha`, whose regressor column is :math:`\\alpha^j y_i(k - j)`: the samples of
+        each prediction window scaled by :math:`\\alpha^{-(\\text{sample} - k)}` relative to the predicted
+        sample ``k``. That is the local form of the data scaling :math:`\\tilde y(k) = \\alpha^{-k} y(k)`,
+        which maps :math:`y_o = \\mathcal T y_i` exactly onto :math:`\\tilde y_o = \\mathcal T_\\alpha
+        \\tilde y_i`; applied globally it would be least squares weighted by :math:`\\alpha^{-2k}` (all
+        weight on the last ~``1/(1-alpha^2)`` samples, and overflow on long records), so it is not used.
+        Unweighted least squares is invariant under the reparametrization: without regularization the
+        predictor and ``coefficients`` (:math:`H_j`) equal the unscaled fit up to rounding. What changes
+        is the prior of ``"ridge"``/``"tc"``, which then acts on :math:`H_{j,\\alpha}` (decaying even
+        where :math:`H_j` do not, e.g. the constant tail of a unit-circle pole), and
+        :attr:`coefficients_alpha`. No FIR model, scaled or not, makes the residual vanish when
+        :math:`\\mathcal T` has a pole on the unit circle: the Laurent coefficients of that pole do not
+        decay (for an integrator the truncated expansion's error is the pseudo-output ``d`` samples
+        ahead), so the least-squares residual falls only slowly with ``r`` and ``d`` and stays large
+        unless the signals have little content near the pole's frequency (e.g. no DC for a pole at
+        ``z = 1``); :func:`aerofdi.laurent_coefficients` with ``alpha`` gives the exact expansion.
     detrend : {None, "mean"}
         ``None`` (default, as the paper): the signals are used as they are — trim offsets (e.g. the
         c172p's nonzero alpha, theta and airspeed at trim) must then be explained by the FIR's DC gain,
