@@ -15,6 +15,7 @@ from test_transmissibility_systems import (
     minimum_phase,
     nonminimum_phase,
     unit_circle,
+    with_input_zeros,
 )
 
 
@@ -106,6 +107,18 @@ def test_alpha_form_is_the_expansion_inside_the_unit_circle_pole():
     outside = af.laurent_coefficients(system, INPUTS, OUTPUTS, r=80, d=5, alpha=1.05)
     np.testing.assert_allclose(outside[-1], residue, atol=1e-8)
     np.testing.assert_allclose(outside[-30], residue, atol=1e-8)
+
+
+def test_a_pole_near_the_circle_stops_convergence():
+    # |H_j| ~ 0.999^j: a 4096-point grid aliases at the 1e-2 level, so the doubling check gives up.
+    system = with_input_zeros([0.999, -0.4, 0.3, 0.2])
+    with pytest.raises(ConfigurationError, match=r"still change by .* at a 4096-point grid.*0\.999"):
+        af.laurent_coefficients(system, INPUTS, OUTPUTS, r=10, d=10, max_grid=4096)
+    H = af.laurent_coefficients(system, INPUTS, OUTPUTS, r=10, d=10)  # the default grid limit suffices
+    full = af.laurent_coefficients(system, INPUTS, OUTPUTS, r=40000, d=5)  # 0.999^40000 ~ 4e-18
+    np.testing.assert_allclose(full[:16], H[5:], atol=1e-10)  # lags -5 .. 10 of both
+    z = np.exp(0.3j)
+    np.testing.assert_allclose(laurent_sum(full, 5, z), transmissibility_at(system, z), atol=1e-8)
 
 
 def test_alpha_far_lags_warn_about_round_off_amplification():

@@ -28,6 +28,8 @@ __all__ = ["laurent_coefficients"]
 _CHUNK = 8192
 # alpha^j above this at a requested lag loses more than ~6 of the 15-16 digits: warn.
 _AMPLIFICATION_WARNING = 1e6
+# A zero of the pseudo-input channel closer than this to the circle counts as on it (fail at once).
+_ON_CIRCLE = 1e-9
 
 
 def _system_matrices(system: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
@@ -102,15 +104,19 @@ def _scaled_coefficients(samples: np.ndarray, lags: np.ndarray) -> tuple[np.ndar
     return inverse[np.mod(lags, samples.shape[0])], float(np.abs(inverse).max())
 
 
-def _zeros_near_circle(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray, rho: float) -> str:
-    """Text naming the zeros of the pseudo-input channel closest to ``|z| = rho`` (best effort)."""
+def _input_channel_zeros(A: np.ndarray, B: np.ndarray, C: np.ndarray, D: np.ndarray) -> np.ndarray | None:
+    """Invariant zeros of the pseudo-input channel (the candidate poles of T), or None if unavailable."""
     try:
         from aerofdi.zeros import invariant_zeros
 
-        zeros = np.atleast_1d(invariant_zeros(A, B, C, D))
-    except Exception:  # only enriches an error message
-        return ""
-    if zeros.size == 0:
+        return np.atleast_1d(invariant_zeros(A, B, C, D))
+    except Exception:  # only used to fail early and to enrich an error message
+        return None
+
+
+def _zeros_near_circle(zeros: np.ndarray | None, rho: float) -> str:
+    """Text naming the zeros of the pseudo-input channel closest to ``|z| = rho``."""
+    if zeros is None or zeros.size == 0:
         return ""
     closest = zeros[np.argsort(np.abs(np.abs(zeros) - rho))[:3]]
     shown = ", ".join(f"{complex(z):.6g} (|z| = {abs(z):.6g})" for z in closest)
@@ -220,8 +226,10 @@ def laurent_coefficients(
     size = 1 << max(9, int(np.ceil(np.log2(4 * len(lags)))))
     circle = "the unit circle" if alpha is None else f"the circle |z| = {rho:g}"
 
+    zeros = _input_channel_zeros(A, B, C[pseudo_inputs], D[pseudo_inputs])
+
     def failure(detail: str) -> ConfigurationError:
-        hint = _zeros_near_circle(A, B, C[pseudo_inputs], D[pseudo_inputs], rho)
+        hint = _zeros_near_circle(zeros, rho)
         advice = "pass alpha (0 < alpha < 1, Section III)" if alpha is None else "choose another alpha"
         return ConfigurationError(
             f"system: the transmissibility T = G_o G_i^-1 has a pole on or near {circle} ({detail}){hint}; "
@@ -229,6 +237,8 @@ def laurent_coefficients(
             f"too slowly: {advice}"
         )
 
+    if zeros is not None and zeros.size and np.min(np.abs(np.abs(zeros) - rho)) < _ON_CIRCLE * max(1.0, rho):
+        raise failure("a zero of G_i lies on it")
     try:
         samples = sampler(2 * np.pi * np.arange(size) / size)
         previous, _ = _scaled_coefficients(samples, lags)

@@ -280,6 +280,13 @@ class Transmissibility:
             raise ConfigurationError("model: not fitted (call fit() or Transmissibility.load() first)")
         return self.coefficients
 
+    def _alpha_coefficients(self) -> np.ndarray:
+        """``H_{j,alpha} = alpha^{-j} H_j`` from :attr:`coefficients` (or the fitted ones if kept)."""
+        if self.coefficients_alpha is not None and self.coefficients_alpha is not self.coefficients:
+            return self.coefficients_alpha
+        scale = float(self.alpha) ** -self.lags.astype(float) if self.alpha is not None else 1.0
+        return self._fitted() * np.reshape(scale, (-1, 1, 1))
+
     def _alpha_scale(self, m: int) -> np.ndarray:
         """Per-parameter ``alpha^j`` (ones without alpha), in the ``a*m + c`` layout."""
         if self.alpha is None:
@@ -373,8 +380,8 @@ class Transmissibility:
         for c in range(m):
             if ranges[c] == 0 and (self.regularization is None or not np.any(u[:, c])):
                 raise NotExcitedError(
-                    f"y_in: column {c} ({names_in[c]!r}) is constant ({u[0, c]!r}): it does not excite the "
-                    "model and makes the normal equations singular; drop it"
+                    f"y_in: column {c} ({names_in[c]!r}) is constant ({float(u[0, c])!r}): it does not "
+                    "excite the model and makes the normal equations singular; drop it"
                     + (", or use regularization='ridge' or 'tc'" if u[0, c] != 0 else "")
                 )
 
@@ -604,6 +611,7 @@ class Transmissibility:
             "dt": self.dt,
             "training_span": self.training_span,
             "coefficients": coefficients.tolist(),
+            "coefficients_alpha": None if self.alpha is None else self._alpha_coefficients().tolist(),
             "input_mean": None if self.input_mean is None else self.input_mean.tolist(),
             "output_mean": None if self.output_mean is None else self.output_mean.tolist(),
             "cost": finite_or_none(self.cost),
@@ -687,11 +695,15 @@ class Transmissibility:
             raise ValueError("lags disagree with r and d")
         _, q, m = coefficients.shape
         model.coefficients = coefficients
-        model.coefficients_alpha = (
-            coefficients
-            if model.alpha is None
-            else coefficients * (float(model.alpha) ** -model.lags.astype(float))[:, None, None]
-        )
+        model.coefficients_alpha = coefficients
+        if model.alpha is not None:
+            scaled = content.get("coefficients_alpha")
+            scaled = model._alpha_coefficients() if scaled is None else np.asarray(scaled, dtype=float)
+            if scaled.shape != coefficients.shape:
+                raise ValueError(
+                    f"coefficients_alpha have shape {scaled.shape}, expected {coefficients.shape}"
+                )
+            model.coefficients_alpha = scaled
         model.input_names = _name_list("input_names", content["input_names"], m, "y_in")
         model.output_names = _name_list("output_names", content["output_names"], q, "y_out")
         model.input_units = _unit_list("input_units", content["input_units"], m)
