@@ -56,6 +56,7 @@ __all__ = [
     "active_mask",
     "apply_faults",
     "bias",
+    "canonical_kind",
     "damage",
     "deadzone",
     "drift",
@@ -531,13 +532,15 @@ SURFACE_KINDS = ("stuck", "separated", "loss_of_effectiveness", "damage")
 LINKAGE_SENSOR_KINDS = ("bias", "drift", "stuck", "scale", "noise")
 
 
-def _canonical_kind(kind: Any, allowed: Sequence[str] | None = None) -> str:
+def canonical_kind(kind: Any, allowed: Sequence[str] | None = None) -> str:
+    """The canonical name of a fault kind (resolving aliases); checks it is one of ``allowed``."""
     if not isinstance(kind, str):
         raise ConfigurationError(f"kind: expected a string, got {kind!r}")
     name = _ALIASES.get(kind, kind)
     choices = FAULT_KINDS if allowed is None else tuple(allowed)
     if name not in choices:
-        raise ConfigurationError(f"kind: unknown fault kind {kind!r} (expected one of: {', '.join(choices)})")
+        problem = "not allowed here" if name in _KINDS else "an unknown fault kind"
+        raise ConfigurationError(f"kind: {kind!r} is {problem} (expected one of: {', '.join(choices)})")
     return name
 
 
@@ -570,7 +573,7 @@ class Fault:
     params: Mapping[str, Any] = field(default_factory=dict)
 
     def __post_init__(self) -> None:
-        kind = _canonical_kind(self.kind)
+        kind = canonical_kind(self.kind)
         object.__setattr__(self, "kind", kind)
         object.__setattr__(self, "onset_s", _number("onset_s", self.onset_s))
         if self.end_s is not None:

@@ -1,0 +1,92 @@
+"""Flight-record columns: names, units and meanings (DESIGN.md, "Conventions").
+
+A record has a time column ``t`` and one column per signal:
+
+* measured flight sensors (plain names, :data:`MEASURED`): after sensor faults and noise;
+* commands ``*_cmd``: ``da_cmd de_cmd dr_cmd`` (deg, total = trim + excitation) and ``thr_cmd``
+  (normalized throttle 0–1);
+* linkage-sensor readings ``*_link`` (``da_link de_link dr_link``, deg) and the engine speed sensor
+  (``rpm`` in rev/min for piston engines, ``n1`` in percent for turbines);
+* in simulated records the true values ``*_true``: every measured signal before its sensor faults and noise
+  (``p_true`` ... ``az_true``, ``rpm_true``), the true linkage positions ``da_link_true de_link_true
+  dr_link_true thr_link_true`` and the effective deflections the aerodynamics used ``da_true de_true
+  dr_true`` and the throttle setting the engines got ``thr_true``.
+
+Signal definitions (all from JSBSim; body axes x forward, y right, z down):
+
+``p q r``  body angular rates relative to the Earth (``velocities/p-rad_sec`` ...), deg/s (paper 1, Sec. V);
+``alpha beta``  angle of attack ``atan2(w, u)`` and sideslip ``atan2(v, sqrt(u^2 + w^2))``, deg;
+``u v w``  air-relative body velocities (``velocities/u-aero-fps`` ...), ft/s (paper 2, Sec. VI);
+``vt_kt``  true airspeed ``sqrt(u^2 + v^2 + w^2)``, kt;
+``phi theta psi``  Euler angles, deg (``psi`` unwrapped: continuous through north);
+``h``  altitude above sea level, ft;
+``ax ay az``  specific force at the centre of gravity, body axes, ft/s^2 (what accelerometers sense: total
+force without gravity over mass; about ``az = -32.2`` in level flight).
+"""
+
+from __future__ import annotations
+
+__all__ = [
+    "COMMANDS",
+    "DEFLECTIONS",
+    "LINKS",
+    "MEASURED",
+    "column_units",
+]
+
+MEASURED = (
+    "p",
+    "q",
+    "r",
+    "beta",
+    "alpha",
+    "u",
+    "v",
+    "w",
+    "phi",
+    "theta",
+    "psi",
+    "vt_kt",
+    "h",
+    "ax",
+    "ay",
+    "az",
+)
+DEFLECTIONS = ("da", "de", "dr")
+COMMANDS = ("da_cmd", "de_cmd", "dr_cmd", "thr_cmd")
+LINKS = ("da_link", "de_link", "dr_link")
+
+_UNITS = {
+    "t": "s",
+    "p": "deg/s",
+    "q": "deg/s",
+    "r": "deg/s",
+    "beta": "deg",
+    "alpha": "deg",
+    "u": "ft/s",
+    "v": "ft/s",
+    "w": "ft/s",
+    "phi": "deg",
+    "theta": "deg",
+    "psi": "deg",
+    "vt_kt": "kt",
+    "h": "ft",
+    "ax": "ft/s^2",
+    "ay": "ft/s^2",
+    "az": "ft/s^2",
+    "rpm": "rev/min",
+    "n1": "percent",
+    "da": "deg",
+    "de": "deg",
+    "dr": "deg",
+    "thr": "1 (normalized throttle, 0-1)",
+}
+
+
+def column_units(name: str) -> str | None:
+    """Units of a record column (``None`` if unknown), e.g. ``column_units("da_link_true") == "deg"``."""
+    base = name
+    for suffix in ("_true", "_cmd", "_link"):
+        if base.endswith(suffix):
+            base = base[: -len(suffix)]
+    return _UNITS.get(base)

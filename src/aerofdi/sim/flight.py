@@ -1,0 +1,628 @@
+"""Simulated flights: trim, excite, run the fault chain in the loop, log, fault the sensors.
+
+:func:`simulate` runs one scenario and returns a flight record (a :class:`pandas.DataFrame`, columns in
+:mod:`aerofdi.sim.columns`, metadata in ``record.attrs["aerofdi"]``). It works in three steps that can be
+used on their own:
+
+1. :func:`plan_flight` (NumPy only): the time grid, the commands (trim + excitation, paper 1 Section V /
+   paper 2 Section VI) and the whole actuator fault chain, evaluated before the flight because the commands
+   are open loop;
+2. :func:`fly`: the JSBSim stepping loop. It sets the precomputed effective deflections through property
+   nodes fetched once and logs a few raw properties through nodes into a flat buffer; everything else
+   (angles in degrees, alpha, beta, airspeed, specific forces) is derived vectorized afterwards;
+3. :func:`make_record`: flight-sensor faults and noise on the logged measurements (one clean flight can
+   serve many sensor-fault cases: see :func:`apply_sensor_faults`), the record and its metadata.
+
+Timing convention: row ``k`` is ``t_k = k dt``; it holds the state at ``t_k`` and the input applied from
+``t_k`` to ``t_{k+1}`` (zero-order hold), and outputs such as the specific forces are evaluated at that
+state and input. (JSBSim integrates at the start of each step, so the row-0 outputs come from a
+zero-length evaluation with the first input.)
+
+Randomness: everything random derives from the run's seed through independent
+:class:`numpy.random.SeedSequence` streams (excitation jitter, pre-manoeuvre, JSBSim's turbulence
+generator, the noise of each signal), so the same scenario and seed give the same bytes, in any process.
+"""
+
+from __future__ import annotations
+
+import array
+import math
+import operator
+import os
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
+from dataclasses import dataclass
+from multiprocessing import get_context
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from aerofdi.errors import ConfigurationError, InputValueError, SimulationError
+from aerofdi.faults import Fault, apply_faults, noise
+from aerofdi.sim import _jsbsim
+from aerofdi.sim.aircraft import SURFACE_SIGNALS, SURFACES, Aircraft
+from aerofdi.sim.chain import ActuatorFault, ChannelOutput, evaluate_chain
+from aerofdi.sim.columns import COMMANDS, LINKS, MEASURED, column_units
+from aerofdi.sim.scenario import Noise, Scenario, SensorFault, load_scenario
+from aerofdi.sim.trim import KT_TO_FPS, TrimResult, trim
+
+__all__ = [
+    "FlightPlan",
+    "apply_sensor_faults",
+    "fly",
+    "make_record",
+    "plan_flight",
+    "simulate",
+    "simulate_many",
+]
+
+FORMAT = "aerofdi-flight"
+FORMAT_VERSION = 1
+
+_STREAM_EXCITATION, _STREAM_PREMANOEUVRE, _STREAM_TURBULENCE, _STREAM_JSBSIM = 1, 2, 3, 4
+_STREAM_NOISE, _STREAM_SENSOR_FAULT, _STREAM_LINK_FAULT = 5, 6, 7
+_ENGINE_SENSORS = ("rpm", "n1")
+_NOISE_ORDER = MEASURED + LINKS + _ENGINE_SENSORS
+
+# Raw properties logged every step (converted afterwards).
+_LOGGED = (
+    "velocities/p-rad_sec",
+    "velocities/q-rad_sec",
+    "velocities/r-rad_sec",
+    "velocities/u-aero-fps",
+    "velocities/v-aero-fps",
+    "velocities/w-aero-fps",
+    "attitude/phi-rad",
+    "attitude/theta-rad",
+    "attitude/psi-rad",
+    "position/h-sl-ft",
+    "forces/fbx-total-lbs",
+    "forces/fby-total-lbs",
+    "forces/fbz-total-lbs",
+)
+
+
+def _rng(seed: int, stream: int, sub: int = 0) -> np.random.Generator:
+    return np.random.default_rng(np.random.SeedSequence(seed, spawn_key=(stream, sub)))
+
+
+def _seed_int(seed: int, stream: int) -> int:
+    return int(np.random.SeedSequence(seed, spawn_key=(stream,)).generate_state(1)[0] & 0x7FFFFFFF)
+
+
+@dataclass(frozen=True)
+class FlightPlan:
+    """Everything about a flight that is known before JSBSim runs.
+
+    Attributes
+    ----------
+    scenario : Scenario
+    trim : TrimResult
+    t : numpy.ndarray (N,)
+        Record time, s.
+    chain : dict
+        Channel -> :class:`~aerofdi.sim.chain.ChannelOutput` (command, linkage, effective, linkage sensor).
+    excitation : dict
+        The realized excitation parameters (amplitudes, phases, multisine frequencies).
+    premanoeuvre_deg : numpy.ndarray (M, 3)
+        Absolute deflections of the random pre-manoeuvre flown before t = 0 (``M = 0``: none).
+    premanoeuvre : dict
+        Its realized amplitudes.
+    turbulence_seed, jsbsim_seed : int
+        Seeds given to JSBSim (``atmosphere/randomseed``, ``simulation/randomseed``).
+    """
+
+    scenario: Scenario
+    trim: TrimResult
+    t: np.ndarray
+    chain: dict[str, ChannelOutput]
+    excitation: dict[str, Any]
+    premanoeuvre_deg: np.ndarray
+    premanoeuvre: dict[str, Any]
+    turbulence_seed: int
+    jsbsim_seed: int
+
+    @property
+    def seed(self) -> int:
+        """The run's seed."""
+        return self.scenario.run.seed
+
+
+def _limits(aircraft: Aircraft) -> dict[str, tuple[float, float]]:
+    limits = {s: (aircraft.surfaces[s].lower_deg, aircraft.surfaces[s].upper_deg) for s in SURFACES}
+    limits["engine"] = (0.0, 1.0)
+    return limits
+
+
+def plan_flight(scenario: Scenario, aircraft: Aircraft, trim_result: TrimResult) -> FlightPlan:
+    """Commands and fault chain of ``scenario`` for an aircraft trimmed at ``trim_result`` (no JSBSim run).
+
+    Raises
+    ------
+    aerofdi.errors.ConfigurationError
+        The aircraft cannot drive all three surfaces, or a fault does not fit the flight.
+    """
+    aircraft.require_surfaces()
+    run = scenario.run
+    seed = run.seed
+    t = np.arange(run.samples) * run.dt_s
+    realized = scenario.excitation.realize(_rng(seed, _STREAM_EXCITATION))
+    deviation = scenario.excitation.signals(t, realized)
+    trims = {s: float(trim_result.deflections_deg[SURFACE_SIGNALS[s]]) for s in SURFACES}
+    trims["engine"] = trim_result.throttle
+    commands = {s: trims[s] + deviation[:, i] for i, s in enumerate(SURFACES)}
+    commands["engine"] = np.full(t.shape[0], trims["engine"])
+    limits = _limits(aircraft)
+    for surface in SURFACES:
+        low, high = limits[surface]
+        command = commands[surface]
+        if command.min() < low - 1e-9 or command.max() > high + 1e-9:
+            raise ConfigurationError(
+                f"excitation: the {surface} command spans [{command.min():.3g}, {command.max():.3g}] deg but "
+                f"the {aircraft.name} {surface} reaches only [{low:.3g}, {high:.3g}] deg"
+            )
+    chain = evaluate_chain(
+        t,
+        commands,
+        scenario.actuator_faults,
+        limits=limits,
+        trim=trims,
+        rng=_rng(seed, _STREAM_LINK_FAULT),
+    )
+    steps = round(run.initial_perturbation_s / run.dt_s) if run.initial_perturbation_deg > 0 else 0
+    amplitudes = _rng(seed, _STREAM_PREMANOEUVRE).uniform(-1.0, 1.0, 3) * run.initial_perturbation_deg
+    tau = np.arange(steps) * run.dt_s
+    bump = np.sin(math.pi * tau / run.initial_perturbation_s) ** 2
+    pre = (
+        np.column_stack([trims[s] + amplitudes[i] * bump for i, s in enumerate(SURFACES)])
+        if steps
+        else np.zeros((0, 3))
+    )
+    premanoeuvre = {
+        "amplitude_deg": run.initial_perturbation_deg,
+        "duration_s": run.initial_perturbation_s if steps else 0.0,
+        "realized_deg": amplitudes.tolist() if steps else [0.0, 0.0, 0.0],
+    }
+    return FlightPlan(
+        scenario=scenario,
+        trim=trim_result,
+        t=t,
+        chain=chain,
+        excitation=realized,
+        premanoeuvre_deg=pre,
+        premanoeuvre=premanoeuvre,
+        turbulence_seed=_seed_int(seed, _STREAM_TURBULENCE),
+        jsbsim_seed=_seed_int(seed, _STREAM_JSBSIM),
+    )
+
+
+def fly(
+    aircraft: Aircraft, plan: FlightPlan, progress: Callable[[int, int], None] | None = None
+) -> dict[str, np.ndarray]:
+    """Run JSBSim through ``plan`` (the aircraft must be trimmed at ``plan.trim``).
+
+    Parameters
+    ----------
+    aircraft : Aircraft
+    plan : FlightPlan
+    progress : callable, optional
+        Called as ``progress(done_rows, total_rows)`` about 200 times.
+
+    Returns
+    -------
+    dict
+        The true (clean) measured signals in record units (:data:`~aerofdi.sim.columns.MEASURED`, plus the
+        engine sensor ``rpm``/``n1`` when the aircraft has one), each ``(N,)``.
+
+    Raises
+    ------
+    aerofdi.errors.SimulationError
+        JSBSim failed or the flight diverged (non-finite values).
+    """
+    fdm = aircraft.fdm
+    total = plan.t.shape[0]
+    sensor = aircraft.engine.sensor_property
+    names = _LOGGED + ((sensor,) if sensor else ())
+    width = len(names)
+    getters = [aircraft.node(name).get_double_value for name in names]
+    set_da, set_de, set_dr = (aircraft.node(f"aerofdi/{s}/offset-rad").set_double_value for s in SURFACES)
+    throttle_setters = [aircraft.node(p).set_double_value for p in aircraft.engine.throttle_properties]
+    radians = [np.radians(plan.chain[s].effective) for s in SURFACES]
+    throttle = plan.chain["engine"].effective
+    buffer = array.array("d")
+    extend = buffer.extend
+    call = operator.call
+    run = fdm.run
+    done = 0
+    with _jsbsim.quiet():
+        try:
+            plan.scenario.turbulence.configure(aircraft, plan.turbulence_seed)
+            fdm["simulation/randomseed"] = float(plan.jsbsim_seed)
+            aircraft.set_override(True, gain_deg_per_unit=0.0)
+            for setter in throttle_setters:
+                setter(float(throttle[0]))
+            for a, e, r in np.radians(plan.premanoeuvre_deg).tolist():
+                set_da(a)
+                set_de(e)
+                set_dr(r)
+                run()
+            set_da(float(radians[0][0]))
+            set_de(float(radians[1][0]))
+            set_dr(float(radians[2][0]))
+            aircraft.evaluate()
+            extend(map(call, getters))
+            mass_start = fdm["inertia/mass-slugs"]
+            da_list, de_list, dr_list = (r.tolist() for r in radians)
+            throttle_varies = bool(np.any(throttle != throttle[0]))
+            throttle_list = throttle.tolist()
+            chunk = max(1, total // 200)
+            for start in range(1, total, chunk):
+                stop = min(total, start + chunk)
+                if throttle_varies:
+                    for k in range(start, stop):
+                        set_da(da_list[k])
+                        set_de(de_list[k])
+                        set_dr(dr_list[k])
+                        for setter in throttle_setters:
+                            setter(throttle_list[k])
+                        run()
+                        extend(map(call, getters))
+                else:
+                    for a, e, r in zip(
+                        da_list[start:stop], de_list[start:stop], dr_list[start:stop], strict=True
+                    ):
+                        set_da(a)
+                        set_de(e)
+                        set_dr(r)
+                        run()
+                        extend(map(call, getters))
+                done = stop
+                if progress is not None:
+                    progress(done, total)
+            mass_end = fdm["inertia/mass-slugs"]
+        except SimulationError:
+            raise
+        except Exception as exc:  # JSBSim raises its own exception types
+            at = plan.t[min(done, total - 1)]
+            raise SimulationError(f"plan: JSBSim failed near t = {at:.2f} s ({exc})") from None
+    if progress is not None and total == 1:
+        progress(1, 1)
+    raw = np.frombuffer(buffer, dtype=float).reshape(total, width)
+    return _convert(raw, plan.t, mass_start, mass_end, aircraft.engine.sensor_signal)
+
+
+def _convert(
+    raw: np.ndarray, t: np.ndarray, mass_start: float, mass_end: float, sensor_signal: str | None
+) -> dict[str, np.ndarray]:
+    if not np.all(np.isfinite(raw)):
+        row = int(np.argwhere(~np.isfinite(raw))[0][0])
+        raise SimulationError(f"plan: the flight diverged (non-finite JSBSim state from t = {t[row]:.2f} s)")
+    p, q, r, u, v, w, phi, theta, psi, h, fx, fy, fz = (raw[:, i] for i in range(13))
+    fraction = (t - t[0]) / max(float(t[-1] - t[0]), 1e-12)
+    mass = mass_start + (mass_end - mass_start) * fraction
+    vt = np.sqrt(u * u + v * v + w * w)
+    clean = {
+        "p": np.degrees(p),
+        "q": np.degrees(q),
+        "r": np.degrees(r),
+        "beta": np.degrees(np.arctan2(v, np.hypot(u, w))),
+        "alpha": np.degrees(np.arctan2(w, u)),
+        "u": u.copy(),
+        "v": v.copy(),
+        "w": w.copy(),
+        "phi": np.degrees(phi),
+        "theta": np.degrees(theta),
+        "psi": np.degrees(np.unwrap(psi)),
+        "vt_kt": vt / KT_TO_FPS,
+        "h": h.copy(),
+        "ax": fx / mass,
+        "ay": fy / mass,
+        "az": fz / mass,
+    }
+    if sensor_signal is not None:
+        clean[sensor_signal] = raw[:, 13].copy()
+    return clean
+
+
+# --------------------------------------------------------------------------------------------------
+# sensors and the record
+
+
+def _reading(
+    t: np.ndarray,
+    true: np.ndarray,
+    faults: Sequence[Fault],
+    noise_settings: Noise,
+    signal: str,
+    seed: int,
+    fault_stream: int,
+) -> np.ndarray:
+    """A sensor's output: faults applied to (true + intrinsic noise)."""
+    value = true
+    if noise_settings.active and signal in noise_settings.signals:
+        rng = _rng(seed, _STREAM_NOISE, _NOISE_ORDER.index(signal))
+        value = noise(t, true, rng=rng, snr=noise_settings.snr, snr_kind=noise_settings.kind)
+    if faults:
+        value = apply_faults(t, value, faults, rng=_rng(seed, fault_stream, _NOISE_ORDER.index(signal)))
+    return value if value is not true else true.copy()
+
+
+def _linkage_sensor_faults(faults: Iterable[ActuatorFault], channel: str, trim_value: float) -> list[Fault]:
+    return [
+        item.fault.resolved(trim_value)
+        for item in faults
+        if item.surface == channel and item.component == "linkage_sensor"
+    ]
+
+
+def _metadata(plan: FlightPlan, aircraft: Aircraft, columns: Sequence[str]) -> dict[str, Any]:
+    import aerofdi
+
+    scenario = plan.scenario
+    surfaces = {
+        SURFACE_SIGNALS[s]: {
+            "surface": s,
+            "property": aircraft.surfaces[s].position_property,
+            "lower_deg": aircraft.surfaces[s].lower_deg,
+            "upper_deg": aircraft.surfaces[s].upper_deg,
+        }
+        for s in SURFACES
+    }
+    return {
+        "format": FORMAT,
+        "format_version": FORMAT_VERSION,
+        "aerofdi_version": aerofdi.__version__,
+        "jsbsim_version": _jsbsim.jsbsim().__version__,
+        "source": "simulation",
+        "scenario": scenario.name,
+        "description": scenario.description,
+        "scenario_source": scenario.source,
+        "aircraft": aircraft.name,
+        "trim": plan.trim.to_dict(),
+        "dt_s": scenario.run.dt_s,
+        "duration_s": scenario.run.duration_s,
+        "samples": int(plan.t.shape[0]),
+        "seed": scenario.run.seed,
+        "excitation": {**scenario.excitation.to_dict(), "realized": plan.excitation},
+        "initial_perturbation": plan.premanoeuvre,
+        "noise": scenario.noise.to_dict(),
+        "turbulence": {**scenario.turbulence.to_dict(), "seed": plan.turbulence_seed},
+        "jsbsim_seed": plan.jsbsim_seed,
+        "faults": scenario.faults,
+        "surfaces": surfaces,
+        "engine": {
+            "count": aircraft.engine.count,
+            "sensor": aircraft.engine.sensor_signal,
+            "sensor_property": aircraft.engine.sensor_property,
+        },
+        "units": {name: column_units(name) for name in columns},
+        "conventions": {
+            "deflections": "da de dr: total deflection (trim + excitation) the aerodynamic tables read, deg",
+            "timing": "row k: state at t_k and the input held from t_k to t_k+1",
+            "snr": "SNR s: noise std = std(clean signal) / s (snr_kind 'std'); variance ratio for 'power'",
+            "true_columns": "*_true: before sensor faults and noise; da_link_true: true linkage position; "
+            "da_true: effective deflection the aerodynamics used",
+        },
+    }
+
+
+def make_record(plan: FlightPlan, clean: Mapping[str, np.ndarray], aircraft: Aircraft) -> pd.DataFrame:
+    """Apply sensor noise and faults to a flown plan and assemble the record.
+
+    Columns as in :mod:`aerofdi.sim.columns`, metadata in ``record.attrs["aerofdi"]``.
+    """
+    scenario = plan.scenario
+    t = plan.t
+    seed = scenario.run.seed
+    sensor = aircraft.engine.sensor_signal
+    measured_names = MEASURED + ((sensor,) if sensor else ())
+    data: dict[str, np.ndarray] = {"t": t}
+    for name in MEASURED:
+        faults = [
+            item.fault.resolved(float(clean[name][0]))
+            for item in scenario.sensor_faults
+            if item.signal == name
+        ]
+        data[name] = _reading(t, clean[name], faults, scenario.noise, name, seed, _STREAM_SENSOR_FAULT)
+    if sensor:
+        faults = _linkage_sensor_faults(scenario.actuator_faults, "engine", float(clean[sensor][0]))
+        data[sensor] = _reading(t, clean[sensor], faults, scenario.noise, sensor, seed, _STREAM_SENSOR_FAULT)
+    elif any(
+        item.surface == "engine" and item.component == "linkage_sensor" for item in scenario.actuator_faults
+    ):
+        raise ConfigurationError(f"actuator_fault: the {aircraft.name} has no engine speed sensor to fault")
+    for surface, command in zip(SURFACES, COMMANDS[:3], strict=True):
+        data[command] = plan.chain[surface].command
+    data["thr_cmd"] = plan.chain["engine"].command
+    trims = {s: float(plan.trim.deflections_deg[SURFACE_SIGNALS[s]]) for s in SURFACES}
+    for surface, link in zip(SURFACES, LINKS, strict=True):
+        output = plan.chain[surface]
+        if scenario.noise.active and link in scenario.noise.signals:
+            faults = _linkage_sensor_faults(scenario.actuator_faults, surface, trims[surface])
+            data[link] = _reading(t, output.linkage, faults, scenario.noise, link, seed, _STREAM_LINK_FAULT)
+        else:
+            data[link] = output.linkage_measured
+    for name in measured_names:
+        data[f"{name}_true"] = clean[name]
+    for surface, link in zip(SURFACES, LINKS, strict=True):
+        data[f"{link}_true"] = plan.chain[surface].linkage
+    data["thr_link_true"] = plan.chain["engine"].linkage
+    for surface in SURFACES:
+        data[f"{SURFACE_SIGNALS[surface]}_true"] = plan.chain[surface].effective
+    data["thr_true"] = plan.chain["engine"].effective
+    record = pd.DataFrame({name: np.ascontiguousarray(values, dtype=float) for name, values in data.items()})
+    record.attrs["aerofdi"] = _metadata(plan, aircraft, list(record.columns))
+    return record
+
+
+def apply_sensor_faults(
+    record: pd.DataFrame,
+    sensor_faults: Sequence[SensorFault] = (),
+    *,
+    noise_settings: Noise | None = None,
+    seed: int = 0,
+) -> pd.DataFrame:
+    """Recompute a simulated record's measured flight-sensor columns from its ``*_true`` columns.
+
+    One clean flight then serves many sensor-fault cases (DESIGN.md, "Simulation"). Linkage-sensor
+    columns and everything else are kept; the metadata's ``faults`` (sensor part), ``noise`` and
+    ``sensor_seed`` are updated.
+
+    Parameters
+    ----------
+    record : pandas.DataFrame
+        A simulated record (it needs ``t`` and ``<signal>_true`` for every measured signal).
+    sensor_faults : sequence of SensorFault
+    noise_settings : Noise, optional
+        Default: no noise.
+    seed : int
+        Seeds the noise (same streams as :func:`simulate`, so the same seed gives the same noise).
+    """
+    noise_settings = Noise() if noise_settings is None else noise_settings
+    missing = [f"{name}_true" for name in MEASURED if f"{name}_true" not in record.columns]
+    if "t" not in record.columns or missing:
+        raise InputValueError(
+            f"record: not a simulated record (missing {', '.join(['t', *missing][:4])} ...)"
+        )
+    for item in sensor_faults:
+        if not isinstance(item, SensorFault):
+            raise InputValueError(f"sensor_faults: expected SensorFault objects, got {type(item).__name__}")
+    t = record["t"].to_numpy(float)
+    out = record.copy()
+    for name in MEASURED:
+        true = record[f"{name}_true"].to_numpy(float)
+        faults = [item.fault.resolved(float(true[0])) for item in sensor_faults if item.signal == name]
+        out[name] = _reading(t, true, faults, noise_settings, name, seed, _STREAM_SENSOR_FAULT)
+    metadata = dict(record.attrs.get("aerofdi", {}))
+    kept = [f for f in metadata.get("faults", []) if f.get("component") != "sensor"]
+    metadata["faults"] = [item.to_dict() for item in sensor_faults] + kept
+    metadata["noise"] = noise_settings.to_dict()
+    metadata["sensor_seed"] = seed
+    out.attrs["aerofdi"] = metadata
+    return out
+
+
+# --------------------------------------------------------------------------------------------------
+# entry points
+
+
+def simulate(
+    scenario: Scenario | str | os.PathLike[str] = "seed1-healthy",
+    *,
+    seed: int | None = None,
+    progress: Callable[[int, int], None] | None = None,
+) -> pd.DataFrame:
+    """Fly a scenario in JSBSim and return its flight record.
+
+    Parameters
+    ----------
+    scenario : Scenario, str or path
+        A :class:`~aerofdi.sim.scenario.Scenario`, a shipped scenario name (``aerofdi scenarios``) or a TOML
+        file.
+    seed : int, optional
+        Overrides the scenario's ``[run] seed``.
+    progress : callable, optional
+        ``progress(done_rows, total_rows)``.
+
+    Returns
+    -------
+    pandas.DataFrame
+        Column ``t`` and the signals of :mod:`aerofdi.sim.columns`; metadata (aircraft, trim, dt, seed,
+        excitation, noise with its SNR kind, turbulence, every injected fault with its component, kind,
+        parameters, onset and end) in ``record.attrs["aerofdi"]``.
+
+    Raises
+    ------
+    aerofdi.errors.ScenarioError, aerofdi.errors.UnknownAircraftError, aerofdi.errors.TrimFailureError,
+    aerofdi.errors.ConfigurationError, aerofdi.errors.SimulationError
+
+    Examples
+    --------
+    >>> from aerofdi.sim import simulate
+    >>> record = simulate("seed2-fig09-aileron-linkage-stuck")  # doctest: +SKIP
+    >>> record[["t", "da_cmd", "da_link", "da_true"]].tail(1)  # doctest: +SKIP
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario)
+    if seed is not None:
+        scenario = scenario.with_seed(seed)
+    aircraft = Aircraft(scenario.aircraft, dt=scenario.run.dt_s)
+    aircraft.require_surfaces()
+    trim_result = trim(aircraft, scenario.trim)
+    plan = plan_flight(scenario, aircraft, trim_result)
+    clean = fly(aircraft, plan, progress)
+    return make_record(plan, clean, aircraft)
+
+
+def _job(scenario: Scenario, output: str | None) -> pd.DataFrame | str:
+    record = simulate(scenario)
+    if output is None:
+        return record
+    from aerofdi.io import write_flight
+
+    write_flight(output, record)
+    return output
+
+
+def simulate_many(
+    scenarios: Scenario | str | Sequence[Scenario | str],
+    *,
+    seeds: Sequence[int] | None = None,
+    processes: int | None = None,
+    output_dir: str | os.PathLike[str] | None = None,
+    mp_context: str = "spawn",
+) -> list[pd.DataFrame] | list[Path]:
+    """Fly many scenarios (or one scenario with many seeds) in parallel processes.
+
+    JSBSim runs single-threaded and separate processes give bit-identical records, so flights scale with
+    the number of cores (threads would not).
+
+    Parameters
+    ----------
+    scenarios : Scenario, name, path or a sequence of them
+    seeds : sequence of int, optional
+        With one scenario: fly it once per seed. With several: one seed per scenario.
+    processes : int, optional
+        Worker processes (default: ``os.cpu_count()``); 1 runs in this process.
+    output_dir : path, optional
+        Write each record to ``<output_dir>/<scenario>-seed<seed>.parquet`` and return the paths instead
+        of the records (keeps memory flat for hundreds of flights).
+    mp_context : str
+        ``"spawn"`` (default, safe everywhere) or ``"fork"`` (faster start on Linux).
+
+    Returns
+    -------
+    list
+        Records (or paths) in the order of the jobs.
+    """
+    items = [scenarios] if isinstance(scenarios, Scenario | str | os.PathLike) else list(scenarios)
+    loaded = [item if isinstance(item, Scenario) else load_scenario(item) for item in items]
+    if seeds is not None:
+        seeds = [int(s) for s in seeds]
+        if len(loaded) == 1:
+            loaded = [loaded[0].with_seed(s) for s in seeds]
+        elif len(seeds) == len(loaded):
+            loaded = [sc.with_seed(s) for sc, s in zip(loaded, seeds, strict=True)]
+        else:
+            raise InputValueError(f"seeds: expected 1 or {len(loaded)} scenarios for {len(seeds)} seeds")
+    outputs: list[str | None] = [None] * len(loaded)
+    if output_dir is not None:
+        folder = Path(output_dir)
+        if not folder.is_dir():
+            raise InputValueError(f"output_dir: {str(folder)!r} is not a folder")
+        outputs = [str(folder / f"{sc.name}-seed{sc.run.seed}.parquet") for sc in loaded]
+    workers = (os.cpu_count() or 1) if processes is None else int(processes)
+    if workers < 1:
+        raise InputValueError(f"processes: must be >= 1, got {processes}")
+    if workers == 1 or len(loaded) == 1:
+        results = [_job(sc, out) for sc, out in zip(loaded, outputs, strict=True)]
+    else:
+        with ProcessPoolExecutor(
+            max_workers=min(workers, len(loaded)), mp_context=get_context(mp_context)
+        ) as pool:
+            results = list(pool.map(_job, loaded, outputs))
+    if output_dir is not None:
+        return [Path(str(r)) for r in results]
+    return results  # type: ignore[return-value]

@@ -1,0 +1,359 @@
+"""Linear models at a trim point through ``jsbsim.FGLinearization``, in record units.
+
+JSBSim linearizes numerically about the trimmed state: states ``Vt`` (ft/s), ``Alpha``, ``Theta`` (rad),
+``Q`` (rad/s), ``Rpm0`` (rev/min, propeller engines), ``Beta``, ``Phi`` (rad), ``P`` (rad/s), ``Psi`` (rad),
+``R`` (rad/s), ``Latitude``, ``Longitude`` (rad) and ``Alt`` (ft); inputs ``ThtlCmd``, ``DaCmd``, ``DeCmd``,
+``DrCmd`` in normalized command units. aerofdi runs it with its surface override on (gain 1 deg per unit
+command: see :mod:`aerofdi.sim.aircraft`), so the surface columns of B come out per degree of the deflection
+the aerodynamics read, and the aircraft's own FCS (trim summers, yaw dampers) is bypassed exactly as in a
+simulated flight. States are then scaled to record units (deg, deg/s, ft/s, ft). The columns of A for the
+position states (latitude, longitude, altitude) are set to zero: JSBSim's finite differences with respect
+to them are numerical noise (see ``_POSITION_STATES``), and dropping them makes the model match the
+nonlinear response (a few percent RMS on ``v, p, r`` over 60 s; ``tests/test_sim_linearize.py``).
+
+Outputs are linear functions of the state: any state, plus ``u = Vt cos(alpha) cos(beta)``,
+``v = Vt sin(beta)``, ``w = Vt sin(alpha) cos(beta)`` (linearized about trim, ft/s) and ``vt_kt``; paper 2,
+Section VI uses ``y = [u v p r]`` with inputs ``[da de dr]``. Everything is in deviations from trim; the
+trim values are in :attr:`LinearModel.trim`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, replace
+from typing import Any
+
+import numpy as np
+
+from aerofdi._validate import as_positive_float
+from aerofdi.errors import ConfigurationError, InputValueError, UnknownSignalError
+from aerofdi.lti import zoh_discretize
+from aerofdi.sim import _jsbsim
+from aerofdi.sim.aircraft import SURFACES, Aircraft
+from aerofdi.sim.trim import KT_TO_FPS, TrimCondition, TrimResult, trim
+
+__all__ = ["OUTPUTS", "LinearModel", "linearize"]
+
+_STATE_NAMES = {
+    "Vt": "vt",
+    "Alpha": "alpha",
+    "Theta": "theta",
+    "Q": "q",
+    "Beta": "beta",
+    "Phi": "phi",
+    "P": "p",
+    "Psi": "psi",
+    "R": "r",
+    "Latitude": "lat",
+    "Longitude": "lon",
+    "Alt": "h",
+}
+# Position states do not feed back: JSBSim's numerical derivatives with respect to them are dominated by
+# the convergence noise of its engine steady-state loop (e.g. 1.2 deg/s^2 of pitch acceleration per ft of
+# altitude for the c172p); the physical effect, the density gradient, is negligible over a test flight.
+_POSITION_STATES = ("lat", "lon", "h")
+_UNIT_SCALE = {"rad": 180.0 / math.pi, "rad/s": 180.0 / math.pi}
+_RECORD_UNIT = {"rad": "deg", "rad/s": "deg/s"}
+_INPUTS = {"DaCmd": "da", "DeCmd": "de", "DrCmd": "dr", "ThtlCmd": "thr"}
+#: Outputs :func:`linearize` can build besides the states themselves.
+OUTPUTS = ("u", "v", "w", "vt_kt")
+
+
+@dataclass(frozen=True)
+class LinearModel:
+    """A state-space model ``x' = A x + B u, y = C x + D u`` (``dt=None``) or its discretization.
+
+    All signals are deviations from trim in record units (deg, deg/s, ft/s, ft; throttle normalized).
+
+    Attributes
+    ----------
+    A, B, C, D : numpy.ndarray
+    dt : float or None
+        Sample period of a discrete model; ``None`` for continuous time.
+    state_names, input_names, output_names : tuple of str
+    state_units, input_units, output_units : tuple of str
+    trim : dict
+        The trim point (:meth:`TrimResult.to_dict`) plus ``x0``, ``u0``, ``y0``: states, inputs and outputs
+        at trim in record units.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    C: np.ndarray
+    D: np.ndarray
+    dt: float | None
+    state_names: tuple[str, ...]
+    input_names: tuple[str, ...]
+    output_names: tuple[str, ...]
+    state_units: tuple[str, ...] = ()
+    input_units: tuple[str, ...] = ()
+    output_units: tuple[str, ...] = ()
+    trim: Mapping[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        A, B, C, D = (np.array(m, dtype=float) for m in (self.A, self.B, self.C, self.D))
+        n, m, p = A.shape[0], B.shape[1], C.shape[0]
+        if A.shape != (n, n) or B.shape != (n, m) or C.shape != (p, n) or D.shape != (p, m):
+            raise ConfigurationError(
+                f"A, B, C, D: inconsistent shapes {A.shape}, {B.shape}, {C.shape}, {D.shape}"
+            )
+        for name, names, size in (
+            ("state_names", self.state_names, n),
+            ("input_names", self.input_names, m),
+            ("output_names", self.output_names, p),
+        ):
+            if len(names) != size:
+                raise ConfigurationError(f"{name}: expected {size} names, got {len(names)}")
+        for matrix in (A, B, C, D):
+            matrix.setflags(write=False)
+        object.__setattr__(self, "A", A)
+        object.__setattr__(self, "B", B)
+        object.__setattr__(self, "C", C)
+        object.__setattr__(self, "D", D)
+        if self.dt is not None:
+            object.__setattr__(self, "dt", as_positive_float("dt", self.dt))
+        for name in (
+            "state_names",
+            "input_names",
+            "output_names",
+            "state_units",
+            "input_units",
+            "output_units",
+        ):
+            object.__setattr__(self, name, tuple(getattr(self, name)))
+
+    @property
+    def is_discrete(self) -> bool:
+        """Whether this is a discrete-time model."""
+        return self.dt is not None
+
+    def __iter__(self):  # unpacks like (A, B, C, D)
+        return iter((self.A, self.B, self.C, self.D))
+
+    def discretize(self, dt: float) -> LinearModel:
+        """Zero-order-hold discretization at ``dt`` (:func:`aerofdi.lti.zoh_discretize`)."""
+        if self.is_discrete:
+            raise ConfigurationError(f"dt: the model is already discrete (dt = {self.dt})")
+        Ad, Bd, C, D = zoh_discretize(self.A, self.B, self.C, self.D, dt=dt)
+        return replace(self, A=Ad, B=Bd, C=C, D=D, dt=dt)
+
+    def select(
+        self, outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None
+    ) -> LinearModel:
+        """The sub-model with the named outputs and inputs (in the given order)."""
+
+        def pick(names: Sequence[str] | None, available: tuple[str, ...], what: str) -> list[int]:
+            if names is None:
+                return list(range(len(available)))
+            missing = [name for name in names if name not in available]
+            if missing:
+                raise UnknownSignalError(
+                    f"{what}: unknown {', '.join(missing)} (model has {', '.join(available)})"
+                )
+            return [available.index(name) for name in names]
+
+        rows = pick(outputs, self.output_names, "outputs")
+        cols = pick(inputs, self.input_names, "inputs")
+        return replace(
+            self,
+            B=self.B[:, cols],
+            C=self.C[rows],
+            D=self.D[np.ix_(rows, cols)],
+            input_names=tuple(self.input_names[i] for i in cols),
+            output_names=tuple(self.output_names[i] for i in rows),
+            input_units=tuple(self.input_units[i] for i in cols) if self.input_units else (),
+            output_units=tuple(self.output_units[i] for i in rows) if self.output_units else (),
+        )
+
+    def to_state_space(self) -> Any:
+        """A python-control ``StateSpace`` (``dt=0`` for continuous time)."""
+        import control
+
+        return control.ss(self.A, self.B, self.C, self.D, 0 if self.dt is None else self.dt)
+
+
+def _output_rows(
+    outputs: Sequence[str], state_names: Sequence[str], x0: np.ndarray
+) -> tuple[np.ndarray, list[str], np.ndarray]:
+    """Rows of C (record units) for the requested outputs, their units and their trim values."""
+    index = {name: i for i, name in enumerate(state_names)}
+    n = len(state_names)
+    vt, alpha, beta = x0[index["vt"]], math.radians(x0[index["alpha"]]), math.radians(x0[index["beta"]])
+    per_deg = math.pi / 180.0
+    rows, units, values = [], [], []
+    from aerofdi.sim.columns import column_units
+
+    for name in outputs:
+        row = np.zeros(n)
+        if name in index:
+            row[index[name]] = 1.0
+            value = x0[index[name]]
+            unit = column_units(name) or {"vt": "ft/s", "lat": "deg", "lon": "deg"}.get(name, "")
+        elif name == "u":
+            row[index["vt"]] = math.cos(alpha) * math.cos(beta)
+            row[index["alpha"]] = -vt * math.sin(alpha) * math.cos(beta) * per_deg
+            row[index["beta"]] = -vt * math.cos(alpha) * math.sin(beta) * per_deg
+            value, unit = vt * math.cos(alpha) * math.cos(beta), "ft/s"
+        elif name == "v":
+            row[index["vt"]] = math.sin(beta)
+            row[index["beta"]] = vt * math.cos(beta) * per_deg
+            value, unit = vt * math.sin(beta), "ft/s"
+        elif name == "w":
+            row[index["vt"]] = math.sin(alpha) * math.cos(beta)
+            row[index["alpha"]] = vt * math.cos(alpha) * math.cos(beta) * per_deg
+            row[index["beta"]] = -vt * math.sin(alpha) * math.sin(beta) * per_deg
+            value, unit = vt * math.sin(alpha) * math.cos(beta), "ft/s"
+        elif name == "vt_kt":
+            row[index["vt"]] = 1.0 / KT_TO_FPS
+            value, unit = vt / KT_TO_FPS, "kt"
+        else:
+            raise UnknownSignalError(
+                f"outputs: unknown output {name!r} "
+                f"(available: {', '.join(list(state_names) + list(OUTPUTS))})"
+            )
+        rows.append(row)
+        units.append(unit)
+        values.append(value)
+    return np.array(rows).reshape(len(outputs), n), units, np.array(values)
+
+
+def linearize(
+    aircraft: str | Aircraft = "c172p",
+    trim_point: TrimCondition | TrimResult | Mapping[str, Any] | None = None,
+    outputs: Sequence[str] = ("u", "v", "p", "r"),
+    *,
+    include_throttle: bool = False,
+    states: Sequence[str] | None = None,
+    dt: float | None = None,
+) -> LinearModel:
+    """Linearize an aircraft at a trim point with ``jsbsim.FGLinearization``.
+
+    Parameters
+    ----------
+    aircraft : str or Aircraft
+        Aircraft name (a fresh copy is loaded; an :class:`Aircraft` contributes its name and step).
+    trim_point : TrimCondition, TrimResult or mapping, optional
+        Where to trim (default paper 1's 8000 ft, 100.58 kt, level).
+    outputs : sequence of str
+        Output signals (default paper 2's ``u, v, p, r``): any state name or ``u v w vt_kt``.
+    include_throttle : bool
+        Add the throttle (normalized) as a fourth input after ``da, de, dr``.
+    states : sequence of str, optional
+        Keep only these states (truncation; default all of JSBSim's states).
+    dt : float, optional
+        Return the zero-order-hold discretization at ``dt`` instead of the continuous model.
+
+    Returns
+    -------
+    LinearModel
+        Inputs ``da, de, dr`` in deg (plus ``thr``), states and outputs in record units, deviations
+        from trim.
+
+    Raises
+    ------
+    aerofdi.errors.UnknownSignalError
+        Unknown output or state names.
+    aerofdi.errors.TrimFailureError
+        The aircraft cannot be trimmed there.
+    """
+    name = aircraft.name if isinstance(aircraft, Aircraft) else aircraft
+    step = aircraft.dt if isinstance(aircraft, Aircraft) else 0.01
+    if isinstance(trim_point, TrimResult):
+        condition = trim_point.condition
+    elif isinstance(trim_point, Mapping):
+        condition = TrimCondition(**trim_point)
+    elif trim_point is None:
+        condition = TrimCondition()
+    elif isinstance(trim_point, TrimCondition):
+        condition = trim_point
+    else:
+        raise InputValueError(
+            f"trim_point: expected a TrimCondition, TrimResult or mapping, got {trim_point!r}"
+        )
+    if isinstance(outputs, str):
+        outputs = [part.strip() for part in outputs.split(",") if part.strip()]
+    if not outputs:
+        raise InputValueError("outputs: at least one output is required")
+    model = Aircraft(name, dt=step)
+    model.require_surfaces()
+    trimmed = trim(model, condition)
+    module = _jsbsim.jsbsim()
+    with _jsbsim.quiet():
+        for surface in SURFACES:
+            info = model.surfaces[surface]
+            offset = (
+                math.radians(trimmed.deflections_deg[info.signal])
+                - math.radians(1.0) * model[info.command_property]
+            )
+            model[f"aerofdi/{surface}/offset-rad"] = offset
+        model.set_override(True, gain_deg_per_unit=1.0)
+        model.evaluate()
+        linearization = module.FGLinearization(model.fdm)
+        A = np.array(linearization.system_matrix, dtype=float)
+        B = np.array(linearization.input_matrix, dtype=float)
+        x_names = list(linearization.x_names)
+        x_units = list(linearization.x_units)
+        u_names = list(linearization.u_names)
+        x0 = np.array(linearization.x0, dtype=float)
+    names, units, scales = [], [], []
+    for jsb_name, unit in zip(x_names, x_units, strict=True):
+        names.append(_STATE_NAMES.get(jsb_name, jsb_name.lower()))
+        scales.append(_UNIT_SCALE.get(unit, 1.0))
+        units.append(_RECORD_UNIT.get(unit, unit))
+    names = [("rpm" if n == "rpm0" else n) for n in names]
+    scale = np.array(scales)
+    A = A * scale[:, None] / scale[None, :]
+    B = B * scale[:, None]
+    for position in _POSITION_STATES:
+        if position in names:
+            A[:, names.index(position)] = 0.0
+    x0 = x0 * scale
+    wanted = ["da", "de", "dr"] + (["thr"] if include_throttle else [])
+    columns = []
+    for input_name in wanted:
+        jsb_input = next(key for key, value in _INPUTS.items() if value == input_name)
+        columns.append(u_names.index(jsb_input))
+    B = B[:, columns]
+    if states is not None:
+        missing = [s for s in states if s not in names]
+        if missing:
+            raise UnknownSignalError(
+                f"states: unknown {', '.join(missing)} (JSBSim states: {', '.join(names)})"
+            )
+        keep = [names.index(s) for s in states]
+        if any(o in ("u", "v", "w", "vt_kt") for o in outputs):
+            absent = [s for s in ("vt", "alpha", "beta") if s not in states]
+            if absent:
+                raise ConfigurationError(
+                    f"states: outputs {list(outputs)} need the states {', '.join(absent)}"
+                )
+        A, B, x0 = A[np.ix_(keep, keep)], B[keep], x0[keep]
+        names = [names[i] for i in keep]
+        units = [units[i] for i in keep]
+    C, output_units, y0 = _output_rows(outputs, names, x0)
+    D = np.zeros((C.shape[0], B.shape[1]))
+    u0 = [trimmed.deflections_deg[s] for s in ("da", "de", "dr")] + (
+        [trimmed.throttle] if include_throttle else []
+    )
+    trim_data = {
+        **trimmed.to_dict(),
+        "x0": dict(zip(names, x0.tolist(), strict=True)),
+        "u0": dict(zip(wanted, [float(v) for v in u0], strict=True)),
+        "y0": dict(zip(list(outputs), y0.tolist(), strict=True)),
+    }
+    result = LinearModel(
+        A=A,
+        B=B,
+        C=C,
+        D=D,
+        dt=None,
+        state_names=tuple(names),
+        input_names=tuple(wanted),
+        output_names=tuple(outputs),
+        state_units=tuple(units),
+        input_units=("deg", "deg", "deg") + (("1 (normalized throttle, 0-1)",) if include_throttle else ()),
+        output_units=tuple(output_units),
+        trim=trim_data,
+    )
+    return result if dt is None else result.discretize(dt)
