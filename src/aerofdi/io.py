@@ -1,0 +1,344 @@
+"""Flight records and linear models to and from files (Parquet, CSV + JSON, NPZ).
+
+Flight records (DESIGN.md, "Conventions") are :class:`pandas.DataFrame` tables with a uniform time column
+``t`` and one column per signal; their metadata lives in ``record.attrs["aerofdi"]`` (a JSON-ready dict).
+
+* Parquet (``.parquet``, ``.pq``): the metadata is stored as a JSON string under the key ``aerofdi`` of the
+  file's key-value metadata.
+* CSV (``.csv``): the metadata goes into a side file ``<name>.csv.json``. Floats are written with their
+  shortest round-trip representation and read back exactly.
+
+:func:`read_flight` also reads user files (Parquet or CSV with the DESIGN.md column names and no metadata):
+it checks that ``t`` exists and is strictly increasing and uniform, and that every column is numeric.
+Every write is atomic (:mod:`aerofdi._atomic`).
+
+Linear models (:class:`aerofdi.sim.LinearModel`) are stored as ``.npz`` (no pickles) by
+:func:`write_linear_model` and :func:`read_linear_model`.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from aerofdi._atomic import atomic_path, atomic_write_text
+from aerofdi.errors import FlightFileError, ModelFileError, TimeBaseError
+
+__all__ = [
+    "METADATA_KEY",
+    "read_flight",
+    "read_linear_model",
+    "write_flight",
+    "write_linear_model",
+]
+
+#: Key of the metadata in Parquet key-value metadata and in ``DataFrame.attrs``.
+METADATA_KEY = "aerofdi"
+_PARQUET_SUFFIXES = (".parquet", ".pq")
+_CSV_SUFFIXES = (".csv",)
+_LINEAR_FORMAT = "aerofdi-linear-model"
+_FLIGHT_FORMAT = "aerofdi-flight"
+# pandas < 3 needs the round-trip parser to read floats back exactly; pandas 3 does it by default (and
+# deprecates the option).
+_CSV_READ_OPTIONS: dict[str, Any] = (
+    {"float_precision": "round_trip"} if int(pd.__version__.split(".")[0]) < 3 else {}
+)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return [_jsonable(v) for v in value.tolist()]
+    if isinstance(value, np.generic):
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
+    if value is None or isinstance(value, bool | int | float | str):
+        return value
+    return str(value)
+
+
+def _metadata_json(metadata: Mapping[str, Any]) -> str:
+    return json.dumps(_jsonable(metadata), sort_keys=True, allow_nan=False)
+
+
+def _kind(path: Path) -> str:
+    suffix = path.suffix.lower()
+    if suffix in _PARQUET_SUFFIXES:
+        return "parquet"
+    if suffix in _CSV_SUFFIXES:
+        return "csv"
+    raise FlightFileError(
+        f"path: unsupported flight file type {suffix or '(none)'!r} for {str(path)!r} (use .parquet or .csv)"
+    )
+
+
+def _side_file(path: Path) -> Path:
+    return path.with_name(path.name + ".json")
+
+
+# --------------------------------------------------------------------------------------------------
+# flight records
+
+
+def write_flight(
+    path: str | os.PathLike[str], record: pd.DataFrame, *, metadata: Mapping[str, Any] | None = None
+) -> Path:
+    """Write a flight record to Parquet or CSV (+ ``<name>.csv.json``), atomically.
+
+    Parameters
+    ----------
+    path : path
+        ``*.parquet`` / ``*.pq`` or ``*.csv``.
+    record : pandas.DataFrame
+        Column ``t`` and numeric signal columns.
+    metadata : mapping, optional
+        Default ``record.attrs["aerofdi"]`` (empty if absent).
+
+    Returns
+    -------
+    pathlib.Path
+        The written path.
+
+    Raises
+    ------
+    aerofdi.errors.FlightFileError
+        Unsupported extension, missing folder, a record without ``t``, or a failed write.
+    """
+    target = Path(path)
+    kind = _kind(target)
+    if not isinstance(record, pd.DataFrame):
+        raise FlightFileError(f"record: expected a pandas DataFrame, got {type(record).__name__}")
+    if "t" not in record.columns:
+        raise FlightFileError("record: has no time column 't'")
+    if metadata is None:
+        metadata = record.attrs.get(METADATA_KEY, {})
+    text = _metadata_json(metadata)
+    frame = record.reset_index(drop=True).copy(deep=False)
+    frame.attrs = {}
+    try:
+        if kind == "parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.Table.from_pandas(frame, preserve_index=False)
+            schema_metadata = dict(table.schema.metadata or {})
+            schema_metadata[METADATA_KEY.encode()] = text.encode("utf-8")
+            table = table.replace_schema_metadata(schema_metadata)
+            with atomic_path(target, FlightFileError) as temporary:
+                pq.write_table(table, temporary)
+        else:
+            with atomic_path(target, FlightFileError) as temporary:
+                frame.to_csv(temporary, index=False)
+            atomic_write_text(_side_file(target), text + "\n", FlightFileError)
+    except FlightFileError:
+        raise
+    except (OSError, ValueError, TypeError) as exc:
+        raise FlightFileError(f"path: cannot write {str(target)!r} ({exc})") from None
+    return target
+
+
+def _check_time(t: np.ndarray, path: Path, stated_dt: float | None) -> float:
+    if t.size == 0:
+        raise FlightFileError(f"path: {str(path)!r} has no rows")
+    if not np.all(np.isfinite(t)):
+        row = int(np.argwhere(~np.isfinite(t))[0][0])
+        raise TimeBaseError(f"t: non-finite time at row {row} in {str(path)!r}")
+    if t.size == 1:
+        return float(stated_dt) if stated_dt else math.nan
+    steps = np.diff(t)
+    if np.any(steps <= 0):
+        row = int(np.argmax(steps <= 0)) + 1
+        raise TimeBaseError(
+            f"t: not strictly increasing at row {row} (t = {t[row - 1]!r} then {t[row]!r}) in {str(path)!r}"
+        )
+    dt = float((t[-1] - t[0]) / (t.size - 1))
+    deviation = np.abs(steps - dt)
+    tolerance = 1e-6 * dt + 1e-9
+    if np.any(deviation > tolerance):
+        row = int(np.argmax(deviation > tolerance)) + 1
+        raise TimeBaseError(
+            f"t: non-uniform time step in {str(path)!r}: step {steps[row - 1]!r} s at row {row} "
+            f"vs mean {dt!r} s"
+        )
+    if stated_dt is not None and abs(stated_dt - dt) > 1e-6 * dt + 1e-12:
+        raise TimeBaseError(f"t: the time step {dt!r} s disagrees with the metadata's dt_s = {stated_dt!r}")
+    return dt
+
+
+def read_flight(path: str | os.PathLike[str], *, required: Sequence[str] = ()) -> pd.DataFrame:
+    """Read a flight record (an aerofdi file or a user's Parquet/CSV with DESIGN.md column names).
+
+    Parameters
+    ----------
+    path : path
+        ``*.parquet`` / ``*.pq`` or ``*.csv`` (its metadata from ``<name>.csv.json`` when present).
+    required : sequence of str
+        Columns that must be present (``t`` always is).
+
+    Returns
+    -------
+    pandas.DataFrame
+        float64 columns; ``attrs["aerofdi"]`` holds the stored metadata, or for a file without metadata
+        ``{"format", "source": "user", "file", "dt_s", "samples", "units"}``.
+
+    Raises
+    ------
+    aerofdi.errors.FlightFileError
+        Missing or unreadable file, missing ``t`` or required columns, non-numeric columns.
+    aerofdi.errors.TimeBaseError
+        ``t`` not finite, not strictly increasing, not uniform, or disagreeing with the metadata's ``dt_s``.
+    """
+    source = Path(path)
+    kind = _kind(source)
+    if not source.is_file():
+        raise FlightFileError(f"path: no such file {str(source)!r}")
+    metadata: dict[str, Any] | None = None
+    try:
+        if kind == "parquet":
+            import pyarrow.parquet as pq
+
+            table = pq.read_table(source)
+            stored = (table.schema.metadata or {}).get(METADATA_KEY.encode())
+            if stored is not None:
+                metadata = json.loads(stored.decode("utf-8"))
+            frame = table.to_pandas()
+        else:
+            frame = pd.read_csv(source, **_CSV_READ_OPTIONS)
+            side = _side_file(source)
+            if side.is_file():
+                metadata = json.loads(side.read_text(encoding="utf-8"))
+    except (OSError, ValueError, UnicodeDecodeError) as exc:
+        raise FlightFileError(f"path: cannot read {str(source)!r} as {kind} ({exc})") from None
+    except Exception as exc:  # pyarrow raises its own error types for corrupt files
+        raise FlightFileError(
+            f"path: cannot read {str(source)!r} as {kind} ({type(exc).__name__}: {exc})"
+        ) from None
+    if metadata is not None and not isinstance(metadata, dict):
+        raise FlightFileError(f"path: the metadata of {str(source)!r} is not a JSON object")
+    frame.attrs = {}
+    columns = [str(c) for c in frame.columns]
+    frame.columns = columns
+    missing = [name for name in ("t", *required) if name not in columns]
+    if missing:
+        raise FlightFileError(
+            f"path: {str(source)!r} lacks column(s) {', '.join(missing)} (has: {', '.join(columns[:30])})"
+        )
+    if len(set(columns)) != len(columns):
+        raise FlightFileError(f"path: {str(source)!r} has duplicate column names")
+    bad = [
+        c
+        for c in columns
+        if not (pd.api.types.is_numeric_dtype(frame[c]) and not pd.api.types.is_bool_dtype(frame[c]))
+    ]
+    if bad:
+        raise FlightFileError(f"path: non-numeric column(s) {', '.join(bad)} in {str(source)!r}")
+    frame = frame.astype(float)
+    stated = None if metadata is None else metadata.get("dt_s")
+    dt = _check_time(frame["t"].to_numpy(), source, float(stated) if stated is not None else None)
+    if metadata is None:
+        from aerofdi.sim.columns import column_units
+
+        metadata = {
+            "format": _FLIGHT_FORMAT,
+            "source": "user",
+            "file": str(source),
+            "dt_s": dt,
+            "samples": int(frame.shape[0]),
+            "units": {c: column_units(c) for c in columns},
+        }
+    frame.attrs[METADATA_KEY] = metadata
+    return frame
+
+
+# --------------------------------------------------------------------------------------------------
+# linear models
+
+
+def write_linear_model(path: str | os.PathLike[str], model: Any) -> Path:
+    """Write a :class:`aerofdi.sim.LinearModel` to ``.npz`` atomically (no pickled objects).
+
+    Raises
+    ------
+    aerofdi.errors.ModelFileError
+        Not a LinearModel, missing folder or a failed write.
+    """
+    from aerofdi.sim.linearize import LinearModel
+
+    if not isinstance(model, LinearModel):
+        raise ModelFileError(f"model: expected a LinearModel, got {type(model).__name__}")
+    target = Path(path)
+    arrays = {
+        "format": np.array(_LINEAR_FORMAT),
+        "format_version": np.array(1),
+        "A": model.A,
+        "B": model.B,
+        "C": model.C,
+        "D": model.D,
+        "dt": np.array(math.nan if model.dt is None else model.dt),
+        "trim": np.array(_metadata_json(model.trim)),
+    }
+    for name in ("state_names", "input_names", "output_names", "state_units", "input_units", "output_units"):
+        arrays[name] = np.array(list(getattr(model, name)), dtype=str)
+    try:
+        with atomic_path(target, ModelFileError) as temporary, open(temporary, "wb") as handle:
+            np.savez(handle, **arrays)
+    except ModelFileError:
+        raise
+    except (OSError, ValueError) as exc:
+        raise ModelFileError(f"path: cannot write {str(target)!r} ({exc})") from None
+    return target
+
+
+def read_linear_model(path: str | os.PathLike[str]) -> Any:
+    """Read a :class:`aerofdi.sim.LinearModel` written by :func:`write_linear_model`.
+
+    Raises
+    ------
+    aerofdi.errors.ModelFileError
+        Missing, unreadable or not an aerofdi linear-model file.
+    """
+    from aerofdi.sim.linearize import LinearModel
+
+    source = Path(path)
+    if not source.is_file():
+        raise ModelFileError(f"path: no such file {str(source)!r}")
+    try:
+        with np.load(source, allow_pickle=False) as data:
+            if "format" not in data or str(data["format"]) != _LINEAR_FORMAT:
+                raise ModelFileError(f"path: {str(source)!r} is not an aerofdi linear model file")
+            dt = float(data["dt"])
+            names = {
+                key: tuple(str(v) for v in data[key]) if key in data else ()
+                for key in (
+                    "state_names",
+                    "input_names",
+                    "output_names",
+                    "state_units",
+                    "input_units",
+                    "output_units",
+                )
+            }
+            return LinearModel(
+                A=data["A"],
+                B=data["B"],
+                C=data["C"],
+                D=data["D"],
+                dt=None if math.isnan(dt) else dt,
+                trim=json.loads(str(data["trim"])),
+                **names,
+            )
+    except ModelFileError:
+        raise
+    except Exception as exc:  # zipfile/numpy/json errors on corrupt files
+        raise ModelFileError(f"path: cannot read {str(source)!r} ({type(exc).__name__}: {exc})") from None
