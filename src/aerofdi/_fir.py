@@ -1,20 +1,33 @@
 """The noncausal FIR filter of eq. (14) of paper 1, applied by fast convolution (private).
 
-``predict_rows(u, coefficients, d)`` returns, for every sample ``k = r .. N-1-d``,
+:func:`predict_rows` returns, for every sample ``k = r .. N-1-d``,
 
 .. math:: \\hat y_o(k) = \\sum_{j=-d}^{r} H_j\\, y_i(k - j) = \\sum_{c} (h_{oc} * u_c)(k + d),
    \\qquad h_{oc}[a] = H_{a-d}[o, c],
 
-an ordinary convolution of each pseudo-input channel with the lag-ordered coefficients, computed with
-:func:`scipy.signal.oaconvolve` (overlap-add FFT) in ``"valid"`` mode — never a product with a regressor.
+an ordinary convolution of each pseudo-input channel with the lag-ordered coefficients, kept in
+``"valid"`` mode — never a product with a regressor. Long records use FFT overlap-save: the record is cut
+into overlapping blocks of ``F`` samples, every block of every channel is transformed in one batched
+real FFT, multiplied by the transfer functions and summed over the pseudo-inputs in the frequency
+domain, so each pseudo-output costs one inverse transform per block (``scipy.signal.oaconvolve`` would
+transform back once per channel). Short records use the direct sum.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import scipy.signal
+import scipy.fft
 
 __all__ = ["incomplete_windows", "predict_rows"]
+
+# Direct sums below this many multiply-adds per channel pair (lags x rows).
+_DIRECT_WORK = 50_000
+
+
+def _block_size(lags: int, rows: int) -> int:
+    """FFT block length: ~8x the filter length (>= 97% useful output for L = 101), power of two."""
+    size = 1 << max(10, int(np.ceil(np.log2(8 * lags))))
+    return min(size, scipy.fft.next_fast_len(rows + lags - 1, real=True))
 
 
 def predict_rows(u: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
@@ -23,7 +36,7 @@ def predict_rows(u: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
     Parameters
     ----------
     u : ndarray, shape (N, m)
-        Finite pseudo-inputs.
+        Finite pseudo-inputs, ``N >= r + d + 1``.
     coefficients : ndarray, shape (r+d+1, q, m)
         ``coefficients[j + d] = H_j``.
 
@@ -33,17 +46,35 @@ def predict_rows(u: np.ndarray, coefficients: np.ndarray) -> np.ndarray:
         Row 0 is sample ``k = r``.
     """
     lags, q, m = coefficients.shape
+    n_total = u.shape[0]
+    rows = n_total - lags + 1
     if lags == 1:
         return u @ coefficients[0].T
-    if u.shape[0] * lags <= 50_000:  # tiny problems: the direct sum beats the FFT set-up
-        rows = u.shape[0] - lags + 1
+    if n_total * lags <= _DIRECT_WORK:  # tiny problems: the direct sum beats the FFT set-up
         out = np.zeros((rows, q))
         for a in range(lags):
             out += u[lags - 1 - a : lags - 1 - a + rows] @ coefficients[a].T
         return out
-    out = np.zeros((u.shape[0] - lags + 1, q))
-    for c in range(m):
-        out += scipy.signal.oaconvolve(u[:, c, None], coefficients[:, :, c], mode="valid", axes=0)
+    size = _block_size(lags, rows)
+    step = size - lags + 1  # valid outputs per block
+    blocks = -(-rows // step)
+    padded = np.zeros((m, blocks * step + lags - 1))
+    padded[:, :n_total] = u.T
+    # Block b holds samples b*step .. b*step + size - 1; its last `step` circular-convolution outputs are
+    # the valid ones b*step + lags - 1 .. (+ step - 1), i.e. rows b*step .. b*step + step - 1.
+    windows = np.lib.stride_tricks.as_strided(
+        padded,
+        shape=(m, blocks, size),
+        strides=(padded.strides[0], step * padded.strides[1], padded.strides[1]),
+        writeable=False,
+    )
+    spectra = scipy.fft.rfft(windows, axis=-1)  # (m, blocks, size/2 + 1)
+    transfer = scipy.fft.rfft(coefficients.transpose(1, 2, 0), size, axis=-1)  # (q, m, size/2 + 1)
+    out = np.empty((rows, q))
+    for o in range(q):
+        product = np.einsum("cf,cbf->bf", transfer[o], spectra)
+        filtered = scipy.fft.irfft(product, size, axis=-1)[:, lags - 1 :]  # (blocks, step)
+        out[:, o] = filtered.reshape(-1)[:rows]
     return out
 
 

@@ -33,8 +33,6 @@ import scipy.linalg
 import scipy.linalg.blas
 import scipy.linalg.lapack
 
-from aerofdi._fir import predict_rows
-
 __all__ = [
     "EquilibratedCholesky",
     "LaggedProducts",
@@ -51,18 +49,20 @@ _DIRECT_WORK = 200_000
 class LaggedProducts:
     """Lagged products of one pseudo-input block ``u``, sharing one FFT of ``u`` between all of them.
 
-    Every quantity of the fit is a correlation or a convolution with ``u``: the first block row of
-    ``Phi^T Phi``, ``Phi^T Y``, the residual of the refinement step (an FIR filter of ``u``) and its
-    gradient ``Phi^T e``. A circular transform of length ``nfft >= N`` gives all of them without
-    wrap-around on the rows that are kept, so ``u`` is transformed once.
+    The normal equations are correlations of ``u`` with itself and with ``y``, and the gradient
+    ``Phi^T e`` of a refinement step is a correlation of ``u`` with the residual. A circular transform
+    of length ``nfft >= N + L - 1`` gives all of them without wrap-around at the lags that are kept, so
+    ``u`` is transformed once.
 
     Parameters
     ----------
     u : ndarray, shape (N, m)
     r, d : int
+    channel_major : ndarray, shape (m, N), optional
+        ``u.T`` as a C-contiguous array, if the caller already has one.
     """
 
-    def __init__(self, u: np.ndarray, r: int, d: int) -> None:
+    def __init__(self, u: np.ndarray, r: int, d: int, channel_major: np.ndarray | None = None) -> None:
         self.u = u
         self.r, self.d = r, d
         self.lags = r + d + 1
@@ -71,8 +71,10 @@ class LaggedProducts:
         if not self.direct:
             # Channel-major copies: transforms along contiguous memory are ~2.5x faster.
             # nfft >= N + L - 1: the autocorrelation at lags |tau| <= L-1 does not wrap around either.
+            if channel_major is None:
+                channel_major = np.ascontiguousarray(u.T)
             self.nfft = scipy.fft.next_fast_len(self.n_total + self.lags - 1, real=True)
-            self.spectrum = scipy.fft.rfft(np.ascontiguousarray(u.T), self.nfft, axis=-1)  # (m, nf)
+            self.spectrum = scipy.fft.rfft(channel_major, self.nfft, axis=-1)  # (m, nf)
 
     def correlate(self, segment: np.ndarray) -> np.ndarray:
         """Valid cross-correlation ``c[n] = sum_s u(n + s) segment(s)^T``, ``n = 0 .. N - M``.
@@ -114,17 +116,17 @@ class LaggedProducts:
         correlation = self.correlate(signal)  # (L, m, q); lag block a sits at n = L-1-a
         return correlation[::-1].reshape(self.lags * self.m, signal.shape[1])
 
-    def filter(self, coefficients: np.ndarray) -> np.ndarray:
-        """The FIR prediction of eq. (14) on the residual rows, ``(N - r - d, q)``.
+    def _circular_correlations(self, pairs: list[tuple[np.ndarray, np.ndarray]]) -> np.ndarray:
+        """``irfft(X conj(Y))`` for spectrum pairs: ``out[i, tau mod nfft] = sum_s x_i(s+tau) y_i(s)``."""
+        product = np.empty((len(pairs), self.spectrum.shape[1]), dtype=complex)
+        for i, (x, y) in enumerate(pairs):
+            np.multiply(x, np.conj(y), out=product[i])
+        return scipy.fft.irfft(product, self.nfft, axis=-1)
 
-        ``sum_a H_{a-d} u(k + d - a)`` is a convolution of each channel with the lag-ordered
-        coefficients; circular convolution of length ``nfft >= N`` is exact on rows ``L-1 .. N-1``.
-        """
-        if self.direct:
-            return predict_rows(self.u, coefficients)
-        transfer = scipy.fft.rfft(np.ascontiguousarray(coefficients.transpose(1, 2, 0)), self.nfft, axis=-1)
-        product = np.einsum("cf,ocf->of", self.spectrum, transfer)  # (q, nf): sum over channels
-        return scipy.fft.irfft(product, self.nfft, axis=-1)[:, self.lags - 1 : self.n_total].T
+    def _full_correlation(self, circular: np.ndarray, low: int, high: int) -> np.ndarray:
+        """Rows of a circular correlation at lags ``low .. high`` (``|lag| <= L-1``), shape (rows, lags)."""
+        taus = np.arange(low, high + 1)
+        return circular[:, np.mod(taus, self.nfft)]
 
     def autocorrelation(self) -> np.ndarray:
         """``T(tau) = sum_{s=0}^{N-1-tau} u(s + tau) u(s)^T`` for ``tau = -(L-1) .. L-1``.
@@ -143,38 +145,23 @@ class LaggedProducts:
                 out[lags - 1 - tau] = value.T
             return out
         rows, cols = np.triu_indices(m)  # c_ab(tau) for a <= b covers both signs of tau
-        product = self.spectrum[rows] * np.conj(self.spectrum[cols])
-        circular = scipy.fft.irfft(product, self.nfft, axis=-1)
-        positive = circular[:, :lags]  # c_ab(tau), tau = 0 .. L-1
-        negative = circular[:, self.nfft - lags + 1 :][:, ::-1]  # c_ab(-tau), tau = 1 .. L-1 -> index tau-1
-        out[lags - 1 :, rows, cols] = positive.T
-        out[lags - 1 :, cols, rows] = np.concatenate((positive[:, :1], negative), axis=1).T
-        out[: lags - 1, rows, cols] = negative[:, ::-1].T
-        out[: lags - 1, cols, rows] = positive[:, 1:][:, ::-1].T
+        circular = self._circular_correlations(
+            [(self.spectrum[a], self.spectrum[b]) for a, b in zip(rows, cols, strict=True)]
+        )
+        self._fill_autocorrelation(out, circular, rows, cols)
         return out
 
-    def normal_matrix(self) -> np.ndarray:
-        """``Phi^T Phi``: a block Toeplitz matrix of full-record correlations minus two edge terms.
+    def _fill_autocorrelation(
+        self, out: np.ndarray, circular: np.ndarray, rows: np.ndarray, cols: np.ndarray
+    ) -> None:
+        lags = self.lags
+        values = self._full_correlation(circular, -(lags - 1), lags - 1)  # (pairs, 2L-1): c_ab(tau)
+        out[:, rows, cols] = values.T  # T(tau)[a, b] = c_ab(tau)
+        out[:, cols, rows] = values[:, ::-1].T  # T(tau)[b, a] = c_ab(-tau)
 
-        With ``T(tau) = sum_{s=0}^{N-1-tau} u(s + tau) u(s)^T`` (all products at lag ``tau``),
-
-        .. math:: R_{ab} = T(b - a) - (W_h^T W_h)_{ab} - (W_t^T W_t)_{ab},
-
-        where ``W_h[p, a] = u(p - a)`` for ``0 <= a <= p <= L-2`` (the products with ``t < L-1`` that
-        the residual rows never see) and ``W_t[p, a] = u(N + p - a)`` for ``a > p`` (those past the
-        end), both ``(L-1) x L m``: the edge corrections are exact and cost one small ``syrk``.
-
-        Returns
-        -------
-        ndarray, shape ((r+d+1) m, (r+d+1) m)
-        """
+    def _edges(self) -> np.ndarray:
+        """``[W_h; W_t]`` of :meth:`normal_matrix`, shape ``(2(L-1), L m)``."""
         u, lags, m, n_total = self.u, self.lags, self.m, self.n_total
-        stacked = self.autocorrelation()  # (2L-1, m, m), T(-(L-1)) .. T(L-1)
-        # blocks[a, b] = T(b - a) = stacked[b - a + L - 1]: row a is the window starting at L-1-a.
-        windows = np.lib.stride_tricks.sliding_window_view(stacked, lags, axis=0)  # (L, m, m, L)
-        normal = np.ascontiguousarray(windows[::-1].transpose(0, 1, 3, 2)).reshape(lags * m, lags * m)
-        if lags == 1:
-            return normal
         zeros = np.zeros((lags, m))
         # W_h[p, a] = hp[L + p - a] with hp = [0 (L rows); u(0..L-2)]; W_t[p, a] = tp[L-1+p-a] with
         # tp = [u(N-L+1..N-1); 0 (L rows)]. Both are reversed sliding windows.
@@ -186,11 +173,80 @@ class LaggedProducts:
         tail_windows = np.lib.stride_tricks.sliding_window_view(tail_source, lags, axis=0)
         # tail_source[i] = tp[2L-2-i]; W_t[p, a] = tp[L-1+p-a] = tail_source[L-1-p+a]
         edges[lags - 1 :] = tail_windows[lags - 1 : 0 : -1].transpose(0, 2, 1)
-        flat = edges.reshape(2 * (lags - 1), lags * m)
-        correction = scipy.linalg.blas.dsyrk(1.0, flat, trans=1, lower=0)  # upper triangle of W^T W
-        correction = np.triu(correction) + np.triu(correction, 1).T
-        normal -= correction
+        return edges.reshape(2 * (lags - 1), lags * m)
+
+    def _toeplitz_minus_edges(self, stacked: np.ndarray, edges: np.ndarray | None) -> np.ndarray:
+        lags, m = self.lags, self.m
+        # blocks[a, b] = T(b - a) = stacked[b - a + L - 1]: row a is the window starting at L-1-a.
+        windows = np.lib.stride_tricks.sliding_window_view(stacked, lags, axis=0)  # (L, m, m, L)
+        normal = np.array(windows[::-1].transpose(0, 1, 3, 2), order="C").reshape(lags * m, lags * m)
+        if edges is not None:
+            # normal -= edges^T edges in place (dgemm on the F-ordered views; normal is symmetric, so its
+            # transpose is the same matrix): no (Lm)^2 temporaries, which cost page faults at this size.
+            scipy.linalg.blas.dgemm(
+                alpha=-1.0, a=edges.T, b=edges.T, beta=1.0, c=normal.T, trans_b=True, overwrite_c=True
+            )
         return normal
+
+    def normal_matrix(self) -> np.ndarray:
+        """``Phi^T Phi``: a block Toeplitz matrix of full-record correlations minus two edge terms.
+
+        With ``T(tau) = sum_{s=0}^{N-1-tau} u(s + tau) u(s)^T`` (all products at lag ``tau``),
+
+        .. math:: R_{ab} = T(b - a) - (W_h^T W_h)_{ab} - (W_t^T W_t)_{ab},
+
+        where ``W_h[p, a] = u(p - a)`` for ``0 <= a <= p <= L-2`` (the products with ``t < L-1`` that
+        the residual rows never see) and ``W_t[p, a] = u(N + p - a)`` for ``a > p`` (those past the
+        end), both ``(L-1) x L m``: the edge corrections are exact and cost one small matrix product.
+
+        Returns
+        -------
+        ndarray, shape ((r+d+1) m, (r+d+1) m)
+        """
+        edges = self._edges() if self.lags > 1 else None
+        return self._toeplitz_minus_edges(self.autocorrelation(), edges)
+
+    def normal_equations(self, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(Phi^T Phi, Phi^T Y, diag(Y^T Y))`` with one batch of FFT correlations.
+
+        ``(Phi^T Y)_a = sum_{t=L-1}^{N-1} u(t-a) y(t-d)^T = C_uy(d-a) - W_h^T y_h - W_t^T y_t`` with the
+        full-record cross-correlation ``C_uy(tau) = sum_s u(s + tau) y(s)^T`` and the edge matrices of
+        :meth:`normal_matrix` (``y_h[p] = y(p - d)`` for ``d <= p <= L-2``, ``y_t[p] = y(N + p - d)``
+        for ``p < d``): the pseudo-outputs are correlated in the same batch as the pseudo-inputs.
+
+        Parameters
+        ----------
+        y : ndarray, shape (N, q)
+            Pseudo-outputs; only rows ``r .. N-1-d`` enter.
+        """
+        r, d, lags, m, n_total = self.r, self.d, self.lags, self.m, self.n_total
+        q = y.shape[1]
+        target = y[r : n_total - d]
+        energy = np.einsum("ko,ko->o", target, target)
+        if self.direct:
+            return self.normal_matrix(), self.regressor_product(target), energy
+        output_spectrum = scipy.fft.rfft(np.ascontiguousarray(y.T), self.nfft, axis=-1)  # (q, nf)
+        rows, cols = np.triu_indices(m)
+        pairs = [(self.spectrum[a], self.spectrum[b]) for a, b in zip(rows, cols, strict=True)]
+        pairs += [(self.spectrum[a], output_spectrum[o]) for a in range(m) for o in range(q)]
+        circular = self._circular_correlations(pairs)
+        stacked = np.empty((2 * lags - 1, m, m))
+        self._fill_autocorrelation(stacked, circular[: len(rows)], rows, cols)
+        # C_uy(d - a) for a = 0 .. L-1, i.e. lags d, d-1, ..., -r
+        cross_full = self._full_correlation(circular[len(rows) :], -r, d)[:, ::-1]  # (m q, L)
+        cross = cross_full.reshape(m, q, lags).transpose(2, 0, 1).reshape(lags * m, q)
+        if lags == 1:
+            return self._toeplitz_minus_edges(stacked, None), cross, energy
+        edges = self._edges()
+        head_y = np.zeros((lags - 1, q))
+        head_y[d:] = y[: lags - 1 - d]  # y_h[p] = y(p - d), p = d .. L-2
+        tail_y = np.zeros((lags - 1, q))
+        tail_y[:d] = y[n_total - d :]  # y_t[p] = y(N + p - d), p = 0 .. d-1
+        # scipy's BLAS, like the dgemm and Cholesky that follow: numpy's own OpenBLAS threads would keep
+        # spinning after a numpy product and compete with scipy's for the cores.
+        edge_outputs = np.asfortranarray(np.concatenate((head_y, tail_y)))
+        cross -= scipy.linalg.blas.dgemm(1.0, edges.T, edge_outputs, trans_a=False)
+        return self._toeplitz_minus_edges(stacked, edges), cross, energy
 
 
 def valid_cross_correlation(x: np.ndarray, segment: np.ndarray) -> np.ndarray:
@@ -232,12 +288,7 @@ def normal_equations(
         ``sum_k y_o(k)^2`` over the residual rows, per pseudo-output.
     """
     products = LaggedProducts(u, r, d) if products is None else products
-    target = y[r : u.shape[0] - d]
-    return (
-        products.normal_matrix(),
-        products.regressor_product(target),
-        np.einsum("ko,ko->o", target, target),
-    )
+    return products.normal_equations(y)
 
 
 class EquilibratedCholesky:
@@ -251,6 +302,8 @@ class EquilibratedCholesky:
     ----------
     normal : ndarray, shape (n, n)
         Symmetric positive (semi)definite normal matrix.
+    overwrite : bool
+        Equilibrate and factor ``normal`` in place (it is destroyed).
 
     Raises
     ------
@@ -258,14 +311,17 @@ class EquilibratedCholesky:
         If a diagonal entry is not positive or the factorization fails.
     """
 
-    def __init__(self, normal: np.ndarray) -> None:
+    def __init__(self, normal: np.ndarray, *, overwrite: bool = False) -> None:
         diagonal = np.diag(normal).copy()
         if not np.all(diagonal > 0):
             raise np.linalg.LinAlgError("normal matrix has a zero (or negative) diagonal entry")
         self.scale = 1.0 / np.sqrt(diagonal)
-        system = self.scale[:, None] * normal * self.scale[None, :]
-        norm_1 = float(np.abs(system).sum(axis=0).max())
-        self.cholesky = scipy.linalg.cho_factor(system, lower=False, check_finite=False)
+        system = normal if overwrite else normal.copy()
+        system *= self.scale[:, None]
+        system *= self.scale[None, :]
+        # The symmetric system's transpose is F-ordered: LAPACK reads and factors it without copies.
+        norm_1 = float(scipy.linalg.lapack.dlange("1", system.T))
+        self.cholesky = scipy.linalg.cho_factor(system.T, lower=False, overwrite_a=True, check_finite=False)
         rcond, _ = scipy.linalg.lapack.dpocon(self.cholesky[0], norm_1, uplo="U")
         self.condition_number = float(np.inf if rcond <= 0 else 1.0 / rcond)
 

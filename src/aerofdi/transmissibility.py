@@ -69,8 +69,8 @@ SINGULAR_CONDITION = 1e14
 
 # Refinement steps of the corrected semi-normal equations: each gains a factor ~cond * eps.
 _MAX_REFINEMENTS = 3
-_REFINE_ABOVE = 1e4
-_REFINED = 1e-13
+_REFINE_ABOVE = 1e6
+_REFINED = 1e-12
 
 _REGULARIZATIONS = (None, "ridge", "tc")
 _DETRENDS = (None, "mean")
@@ -102,18 +102,27 @@ def _unit_list(argument: str, units: Any, count: int) -> list[str] | None:
     return units
 
 
-def _signal_with_gaps(name: str, value: Any, channels: int, min_rows: int) -> np.ndarray:
-    """A signal block that may hold NaN (missing samples) but no infinity."""
+def _signal_with_gaps(
+    name: str, value: Any, channels: int, min_rows: int
+) -> tuple[np.ndarray, np.ndarray | None]:
+    """A signal block that may hold NaN (missing samples) but no infinity, and its rows holding NaN.
+
+    Returns the block and ``None`` when every value is finite (one pass over the data), otherwise a
+    boolean mask of the rows with a NaN.
+    """
     array = as_signal_block(name, value, channels=channels, finite=False)
-    if np.isinf(array).any():
-        raise NonFiniteError(
-            f"{name}: contains infinity (NaN marks a missing sample, infinity is not allowed)"
-        )
     if array.shape[0] < min_rows:
         raise InsufficientDataError(
             f"{name}: needs at least r+d+1 = {min_rows} samples for one prediction, got {array.shape[0]}"
         )
-    return array
+    finite = np.isfinite(array)
+    if finite.all():
+        return array, None
+    if np.isinf(array).any():
+        raise NonFiniteError(
+            f"{name}: contains infinity (NaN marks a missing sample, infinity is not allowed)"
+        )
+    return array, ~finite.all(axis=1)
 
 
 def _residual_statistics(e: np.ndarray, w: int | None) -> dict[str, Any]:
@@ -375,7 +384,7 @@ class Transmissibility:
                 f"are needed for (r+d+1)m = {n_parameters} coefficients per pseudo-output "
                 f"(r={r}, d={d}, m={m}); use more data, fewer lags or regularization"
             )
-        channel_major = u.T  # reductions along contiguous rows are much faster
+        channel_major = np.ascontiguousarray(u.T)  # reductions and FFTs along contiguous rows are faster
         ranges = channel_major.max(axis=1) - channel_major.min(axis=1)
         for c in range(m):
             if ranges[c] == 0 and (self.regularization is None or not np.any(u[:, c])):
@@ -389,14 +398,18 @@ class Transmissibility:
         if self.detrend == "mean":
             input_mean, output_mean = u.mean(axis=0), y.mean(axis=0)
             u, y = u - input_mean, y - output_mean
+            channel_major = channel_major - input_mean[:, None]
             if not np.all(np.any(u != 0, axis=0)):
                 raise NotExcitedError("y_in: a column is constant: after mean removal it is zero; drop it")
 
-        products = LaggedProducts(u, r, d)
+        products = LaggedProducts(u, r, d, channel_major)
         normal, cross, energy = normal_equations(u, y, r, d, products)
         scale = self._alpha_scale(m)
-        normal_scaled = scale[:, None] * normal * scale[None, :]
-        cross_scaled = scale[:, None] * cross
+        if self.alpha is None:
+            normal_scaled, cross_scaled = normal, cross
+        else:
+            normal_scaled = scale[:, None] * normal * scale[None, :]
+            cross_scaled = scale[:, None] * cross
         target = y[r : n_samples - d]
 
         def coefficients_of(theta: np.ndarray) -> np.ndarray:
@@ -404,20 +417,20 @@ class Transmissibility:
 
         def gradient(theta_scaled: np.ndarray) -> np.ndarray:
             """``D_alpha Phi^T (y - Phi theta)`` from the data (FIR residual, then a correlation)."""
-            residual = target - products.filter(coefficients_of(scale[:, None] * theta_scaled))
+            residual = target - predict_rows(u, coefficients_of(scale[:, None] * theta_scaled))
             return scale[:, None] * products.regressor_product(residual)
 
         hyperparameters = None
         if self.regularization is None:
             try:
-                solver = EquilibratedCholesky(normal_scaled)
+                solver = EquilibratedCholesky(normal_scaled, overwrite=True)  # not needed afterwards
             except np.linalg.LinAlgError:
                 condition = np.inf
             else:
                 condition = solver.condition_number
             self._check_condition(condition)
             theta_scaled = solver.solve(cross_scaled)
-            # Normal equations lose ~cond * eps; below _REFINE_ABOVE that is already < 1e-11 relative.
+            # Normal equations lose ~cond * eps: below _REFINE_ABOVE that is ~1e-10 relative or better.
             for _ in range(_MAX_REFINEMENTS if condition > _REFINE_ABOVE else 0):
                 delta = solver.solve(gradient(theta_scaled))
                 theta_scaled = theta_scaled + delta
@@ -468,7 +481,7 @@ class Transmissibility:
         }
         self.training_span = span
         residual = np.full((n_samples, q), np.nan)
-        residual[r : n_samples - d] = target - products.filter(self.coefficients)
+        residual[r : n_samples - d] = target - predict_rows(u, self.coefficients)
         valid = residual[r : n_samples - d]
         self.cost = float(np.sum(valid**2) / rows)  # eq. (18)
         self.statistics = {"training": _residual_statistics(residual, window), "validation": None}
@@ -504,7 +517,7 @@ class Transmissibility:
     def predict(self, y_in: Any) -> np.ndarray:
         """One-step prediction of eq. (14), :math:`\\hat y_o(k) = \\sum_{j=-d}^r H_j y_i(k-j)`.
 
-        An FIR filter per pseudo-output (overlap-add FFT convolution), not a regressor product.
+        An FIR filter per pseudo-output (FFT overlap-save convolution), not a regressor product.
 
         Parameters
         ----------
@@ -518,28 +531,29 @@ class Transmissibility:
             every window holding a NaN sample (as the explicit sum would give).
         """
         lags, _, m = self._fitted().shape
-        return self._predict(_signal_with_gaps("y_in", y_in, m, lags))
+        u, bad = _signal_with_gaps("y_in", y_in, m, lags)
+        out = np.full((u.shape[0], self.n_outputs), np.nan)
+        out[self.r : u.shape[0] - self.d] = self._prediction_rows(u, bad)
+        return out
 
-    def _predict(self, u: np.ndarray) -> np.ndarray:
+    def _prediction_rows(self, u: np.ndarray, bad: np.ndarray | None) -> np.ndarray:
+        """Eq. (14) on rows ``k = r .. N-1-d``; NaN where the window holds a missing sample."""
         coefficients = self._fitted()
-        n_samples = u.shape[0]
-        r, d = self.r, self.d
-        bad = np.isnan(u).any(axis=1)
         if self.input_mean is not None:
             u = u - self.input_mean
-        if bad.any():
+        if bad is not None:
             u = np.where(np.isnan(u), 0.0, u)
-        out = np.full((n_samples, coefficients.shape[1]), np.nan)
         rows = predict_rows(u, coefficients)
         if self.output_mean is not None:
-            rows = rows + self.output_mean
-        if bad.any():
-            rows[incomplete_windows(bad, r, d)] = np.nan
-        out[r : n_samples - d] = rows
-        return out
+            rows += self.output_mean
+        if bad is not None:
+            rows[incomplete_windows(bad, self.r, self.d)] = np.nan
+        return rows
 
     def residual(self, y_in: Any, y_out: Any) -> np.ndarray:
         """Residual of eq. (21), :math:`e(k) = y_o(k) - \\sum_{j=-d}^r \\hat H_j y_i(k-j)`.
+
+        An FIR filter per pseudo-output (FFT overlap-save convolution), not a regressor product.
 
         Parameters
         ----------
@@ -556,11 +570,14 @@ class Transmissibility:
         """
         coefficients = self._fitted()
         lags, q, m = coefficients.shape
-        u = _signal_with_gaps("y_in", y_in, m, lags)
-        y = _signal_with_gaps("y_out", y_out, q, lags)
-        if y.shape[0] != u.shape[0]:
-            raise ShapeError(f"y_out: has {y.shape[0]} samples but y_in has {u.shape[0]}")
-        return y - self._predict(u)
+        u, bad = _signal_with_gaps("y_in", y_in, m, lags)
+        y, _ = _signal_with_gaps("y_out", y_out, q, lags)
+        n_samples = u.shape[0]
+        if y.shape[0] != n_samples:
+            raise ShapeError(f"y_out: has {y.shape[0]} samples but y_in has {n_samples}")
+        out = np.full((n_samples, q), np.nan)
+        out[self.r : n_samples - self.d] = y[self.r : n_samples - self.d] - self._prediction_rows(u, bad)
+        return out
 
     def validate(self, y_in: Any, y_out: Any, *, w: int | None = None) -> dict[str, Any]:
         """Record residual statistics of healthy validation data (saved with the model).
