@@ -318,10 +318,13 @@ class Transmissibility:
     ) -> Self:
         """Identify the coefficients by least squares, eq. (19) (optionally regularized).
 
-        The normal equations are formed from cross-correlations of the signals with exact edge
-        corrections (never the ``(N, (r+d+1) m)`` regressor), solved by Cholesky for all pseudo-outputs
-        at once, and refined by one step whose gradient ``Phi^T e`` is a correlation of the residual
-        with the pseudo-inputs (corrected semi-normal equations: accuracy close to a QR solution).
+        The normal equations are formed from FFT cross-correlations of the signals with exact edge
+        corrections (never the ``(N, (r+d+1) m)`` regressor) and solved by Cholesky (after diagonal
+        equilibration) for all pseudo-outputs at once. When the condition number exceeds 1e6, up to
+        three refinement steps follow whose gradient ``Phi^T e`` is a correlation of the residual with
+        the pseudo-inputs (corrected semi-normal equations): the result then matches a QR/SVD
+        least-squares solution to ~1e-10 even at condition numbers near 1e13. Regularized fits take one
+        such step.
 
         Parameters
         ----------
