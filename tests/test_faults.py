@@ -189,3 +189,27 @@ def test_apply_faults_in_sequence():
     expected = np.where(T >= ONSET - 1e-9, np.clip(X + 1.0, -1.5, 1.5), X)
     np.testing.assert_allclose(y, expected, rtol=0, atol=1e-15)
     np.testing.assert_array_equal(faults.apply_faults(T, X, []), X)
+
+
+@pytest.mark.parametrize("shape", ["sine", "walk", "square", "noise"])
+def test_rate_saturation_segments_match_the_recursion_on_random_signals(shape):
+    rng = np.random.default_rng({"sine": 1, "walk": 2, "square": 3, "noise": 4}[shape])
+    for _ in range(25):
+        n = int(rng.integers(2, 4000))
+        t = np.cumsum(rng.uniform(0.005, 0.02, n))
+        if shape == "sine":
+            x = np.sin(t * rng.uniform(0.1, 5.0)) * rng.uniform(0.1, 5.0)
+        elif shape == "walk":
+            x = np.cumsum(rng.standard_normal(n)) * 0.1
+        elif shape == "square":
+            x = 2.0 * np.sign(np.sin(t * rng.uniform(0.5, 3.0))) + 0.01 * rng.standard_normal(n)
+        else:
+            x = rng.standard_normal(n)  # switches every sample: exercises the loop fallback
+        rate = float(rng.uniform(0.01, 20.0))
+        onset = float(t[rng.integers(0, n)])
+        y = faults.rate_saturation(t, x, rate=rate, onset_s=onset)
+        expected = x.copy()
+        for k in range(max(int(np.argmax(t >= onset - 1e-9)), 1), n):
+            step = rate * (t[k] - t[k - 1])
+            expected[k] = expected[k - 1] + np.clip(x[k] - expected[k - 1], -step, step)
+        np.testing.assert_allclose(y, expected, rtol=0, atol=1e-9)

@@ -58,6 +58,8 @@ def test_737_trims_at_fl300_460kt_gear_up():
     assert aircraft["gear/gear-pos-norm"] == 0.0
     assert aircraft.engine.count == 2
     assert aircraft.engine.sensor_signal == "n1"
+    drives = {surface: mapping.drive for surface, mapping in aircraft.surfaces.items()}
+    assert drives == {"aileron": "command", "elevator": "command", "rudder": "override"}  # yaw damper
     for name in ("udot", "vdot", "wdot"):
         assert abs(trim.residuals[name]) < 1e-2, name
 
@@ -75,7 +77,7 @@ def test_c172p_surface_mapping_matches_its_fcs_xml():
     expected = {"elevator": (-28.0, 23.0), "aileron": (-20.0, 15.0), "rudder": (-16.0, 16.0)}
     for surface, (low, high) in expected.items():
         mapping = aircraft.surfaces[surface]
-        assert mapping.overridable
+        assert mapping.drive == "command"  # static FCS path: driven through the stick command
         assert mapping.lower_deg == pytest.approx(low * gain, rel=1e-9)
         assert mapping.upper_deg == pytest.approx(high * gain, rel=1e-9)
         assert float(mapping.deflection_deg(0.5)) == pytest.approx(0.5 * high * gain, rel=1e-9)
@@ -116,10 +118,16 @@ def test_bad_trim_conditions_are_rejected():
 
 
 def test_sanitized_737_has_no_sockets_and_no_file_outputs():
-    text, overridden = _sanitized_model("737")
+    text, surfaces = _sanitized_model("737")
     assert b"port=" not in text
     assert b"<output name" not in text
-    assert {surface for surface, _ in overridden} == {"aileron", "elevator", "rudder"}
+    assert [(surface, drive) for surface, _, drive in surfaces] == [
+        ("aileron", "command"),
+        ("elevator", "command"),
+        ("rudder", "override"),
+    ]
+    assert b"aerofdi/rudder/switch" in text
+    assert b"aerofdi/elevator/switch" not in text
 
 
 def test_737_and_c172p_in_one_process_quietly_without_files_or_sockets(tmp_path, monkeypatch, capfd):

@@ -13,16 +13,21 @@ from aerofdi.faults import Fault
 from aerofdi.sim import (
     MEASURED,
     ActuatorFault,
+    Aircraft,
     Excitation,
     Noise,
     RunSettings,
     Scenario,
     SensorFault,
+    TrimCondition,
     Turbulence,
     apply_sensor_faults,
+    fly,
     load_scenario,
+    plan_flight,
     simulate,
     simulate_many,
+    trim,
 )
 
 TRUE_COLUMNS = [f"{name}_true" for name in (*MEASURED, "rpm")] + [
@@ -354,3 +359,27 @@ def test_user_excitation_arrays_are_interpolated():
     row = int(np.searchsorted(record["t"], 2.5))
     assert record["da_cmd"].iloc[row] - trim["da"] == pytest.approx(0.5, abs=1e-12)
     assert record["de_cmd"].iloc[row] - trim["de"] == pytest.approx(-0.5, abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    ("aircraft", "condition"),
+    [("c172p", TrimCondition()), ("737", TrimCondition(altitude_ft=8000.0, airspeed_kt=250.0))],
+)
+def test_jsbsim_sees_exactly_the_effective_deflection(aircraft, condition):
+    """Command drive (c172p) and override (737 rudder, bypassing its yaw damper) deliver the chain value."""
+    scenario = Scenario(
+        name="drive",
+        aircraft=aircraft,
+        trim=condition,
+        run=RunSettings(duration_s=20.0),
+        actuator_faults=(_actuator("rudder", "linkage", "stuck", onset=5.0),),
+    )
+    model = Aircraft(aircraft)
+    plan = plan_flight(scenario, model, trim(model, condition))
+    clean = fly(model, plan)
+    for surface in ("aileron", "elevator", "rudder"):
+        mapping = model.surfaces[surface]
+        seen = math.degrees(model[mapping.position_property])
+        assert seen == pytest.approx(plan.chain[surface].effective[-1], abs=1e-12), surface
+    assert np.ptp(plan.chain["rudder"].effective[plan.t >= 5.0]) == 0.0
+    assert np.all(np.isfinite(clean["r"]))

@@ -363,9 +363,25 @@ def rate_saturation(t: Any, x: Any, *, rate: float, onset_s: float, end_s: float
     # Fast exit: the limit never binds inside the window.
     if np.all(np.abs(np.diff(x[start - 1 : last + 1])) <= steps[start - 1 : last]):
         return y
-    values = x.tolist()
-    limits = steps.tolist()
-    previous = values[start - 1]
+    _rate_limit_segments(x, steps, y, start, last)
+    return y
+
+
+def _first_true(condition: Callable[[int, int], np.ndarray], first: int, last: int) -> int:
+    """Smallest index in ``[first, last]`` where ``condition(a, b)`` (a mask for ``a..b-1``) holds, searched
+    in doubling windows; ``last + 1`` if none."""
+    width = 256
+    while first <= last:
+        stop = min(last + 1, first + width)
+        mask = condition(first, stop)
+        if mask.any():
+            return first + int(np.argmax(mask))
+        first, width = stop, width * 2
+    return last + 1
+
+
+def _rate_limit_loop(x: np.ndarray, steps: np.ndarray, y: np.ndarray, start: int, last: int) -> None:
+    values, limits, previous = x.tolist(), steps.tolist(), float(y[start - 1])
     for k in range(start, last + 1):
         change = values[k] - previous
         step = limits[k - 1]
@@ -375,7 +391,51 @@ def rate_saturation(t: Any, x: Any, *, rate: float, onset_s: float, end_s: float
             change = -step
         previous += change
         y[k] = previous
-    return y
+
+
+def _rate_limit_segments(x: np.ndarray, steps: np.ndarray, y: np.ndarray, start: int, last: int) -> None:
+    """``y[k] = y[k-1] + clip(x[k] - y[k-1], +/-steps[k-1])`` for ``k = start..last`` (``y[start-1]`` given).
+
+    The output alternates between *tracking* (``y = x`` while ``|dx| <= step``) and *slewing* at the
+    limit (``y`` a ramp of the cumulative steps until ``x`` is caught or reverses); each segment is found
+    vectorized. Signals that switch too often (noise) fall back to the sample loop.
+    """
+    prefix = np.concatenate(([0.0], np.cumsum(steps)))  # prefix[i] = steps[0] + ... + steps[i-1]
+    budget = max(64, (last - start) // 100)
+    k = start
+    tracking = True
+    direction, base, origin = 0.0, 0.0, 0
+    for _ in range(budget):
+        if k > last:
+            return
+        if tracking:
+            j = _first_true(lambda a, b: np.abs(x[a:b] - x[a - 1 : b - 1]) > steps[a - 1 : b - 1], k, last)
+            if j > last:
+                return
+            tracking = False
+            direction, base, origin = (1.0 if x[j] > x[j - 1] else -1.0), float(x[j - 1]), j
+            k = j
+            continue
+
+        def leaves(
+            a: int, b: int, base: float = base, direction: float = direction, origin: int = origin
+        ) -> np.ndarray:
+            previous = base + direction * (prefix[a - 1 : b - 1] - prefix[origin - 1])
+            return direction * (x[a:b] - previous) <= steps[a - 1 : b - 1]
+
+        m = _first_true(leaves, max(k + 1, origin + 1), last)
+        y[origin:m] = base + direction * (prefix[origin:m] - prefix[origin - 1])
+        if m > last:
+            return
+        error = x[m] - y[m - 1]
+        if abs(error) <= steps[m - 1]:
+            y[m] = x[m]
+            tracking, k = True, m + 1
+        else:  # the input reversed beyond the limit: slew the other way from m
+            direction, base, origin = -direction, float(y[m - 1]), m
+            k = m
+    if k <= last:
+        _rate_limit_loop(x, steps, y, k, last)
 
 
 # --------------------------------------------------------------------------------------------------

@@ -2,9 +2,9 @@
 
 :class:`Aircraft` loads any aircraft shipped in the installed ``jsbsim`` package from a *temporary,
 sanitized copy* of its folder: the top-level ``<input>`` and ``<output>`` directives are removed (the
-``737`` opens TCP/UDP ports, other models write CSV files into the working folder) and a small aerofdi
-override is spliced into the flight control system. The copy is deleted as soon as the model is loaded;
-nothing is written into the working folder and no socket is opened.
+``737`` opens TCP/UDP ports, other models write CSV files into the working folder) and, where needed, a
+small aerofdi override is spliced into the flight control system. The copy is deleted as soon as the
+model is loaded; nothing is written into the working folder and no socket is opened.
 
 Deflection signals
 ------------------
@@ -16,14 +16,23 @@ normalized command ``c`` (stick + trim, clipped to [-1, 1]) to that position; fo
 is two-sided (elevator +23/-28 deg, left aileron +15/-20 deg, rudder +/-16 deg per unit command).
 :class:`SurfaceMap` holds that mapping, measured on the loaded model, and its inverse.
 
-The override
-------------
-After the FCS component that produces each surface position, aerofdi inserts a switch: when
-``aerofdi/override-active`` is 1 the position becomes ``aerofdi/<surface>/offset-rad +
-aerofdi/<surface>/gain-rad * fcs/<surface>-cmd-norm``. A flight sets the gain to 0 and writes the
-effective deflection of the fault chain into the offset each step, so the chain (not the aircraft's own
-actuators, trim summers or yaw dampers) decides what the aerodynamics see; the linearization sets the gain
-to 1 deg per unit so that JSBSim's normalized input columns come out per degree.
+How a flight drives the surfaces
+--------------------------------
+The fault chain decides the effective deflection of every surface; JSBSim must then see exactly that
+value, whatever the aircraft's own FCS would do. Two ways, chosen per surface when the model is prepared:
+
+* ``drive = "command"``: when the FCS path from the stick and trim commands to the position is static
+  (summers, gains, aerosurface scales only: every ``c172p`` surface, the ``737`` aileron and elevator),
+  the flight sets the stick command to the inverse mapping of the effective deflection (trim command
+  zeroed). This adds no JSBSim components. The mapping is verified to be reproduced to 1e-9 deg.
+* ``drive = "override"``: otherwise (e.g. the ``737`` rudder, whose yaw damper adds a yaw-rate feedback),
+  aerofdi inserts a switch after the FCS component that produces the position: when
+  ``aerofdi/override-active`` is 1 the position becomes ``aerofdi/<surface>/offset-rad``, which the flight
+  writes each step. The chain then replaces the aircraft's actuators, trim summers and yaw dampers.
+
+The linearization loads the model with ``override="all"``: every surface gets the switch, and the position
+becomes ``offset-rad + gain-rad * fcs/<surface>-cmd-norm`` with a gain of 1 deg per unit, so that JSBSim's
+normalized input columns come out per degree and no FCS feedback is linearized.
 """
 
 from __future__ import annotations
@@ -33,7 +42,7 @@ import math
 import shutil
 import tempfile
 import xml.etree.ElementTree as ET
-from collections.abc import Mapping
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -101,17 +110,74 @@ def available_aircraft() -> list[str]:
 # --------------------------------------------------------------------------------------------------
 # sanitized model text
 
+#: FCS component types whose output is a static function of their inputs.
+_STATIC_TAGS = frozenset({"summer", "pure_gain", "aerosurface_scale", "deadband"})
 
-def _producing_component(root: ET.Element, prop: str) -> tuple[ET.Element, int] | None:
-    """The (channel, index) of the last FCS component whose <output> is ``prop``."""
-    found = None
+
+def _property_name(name: str) -> str:
+    """JSBSim's property name for a component name (``"Pitch Trim Sum"`` -> ``fcs/pitch-trim-sum``)."""
+    if "/" in name:
+        return name.strip()
+    return "fcs/" + "-".join(name.strip().lower().split())
+
+
+def _components(root: ET.Element) -> list[tuple[ET.Element, int, ET.Element]]:
+    """Every FCS component as ``(channel, index, component)`` in evaluation (document) order."""
+    found = []
     for section in ("flight_control", "autopilot", "system"):
         for block in root.findall(section):
             for channel in block.iter("channel"):
                 for index, component in enumerate(list(channel)):
-                    outputs = [(o.text or "").strip() for o in component.findall("output")]
-                    if prop in outputs:
-                        found = (channel, index)
+                    found.append((channel, index, component))
+    return found
+
+
+def _outputs(component: ET.Element) -> list[str]:
+    names = [(o.text or "").strip() for o in component.findall("output")]
+    if component.get("name"):
+        names.append(_property_name(component.get("name", "")))
+    return names
+
+
+def _is_number(text: str | None) -> bool:
+    try:
+        float((text or "").strip())
+    except ValueError:
+        return False
+    return True
+
+
+def _is_static(root: ET.Element, prop: str, leaves: set[str]) -> bool:
+    """Whether ``prop`` is a static function of the ``leaves`` only (no feedback, no dynamics)."""
+    producers: dict[str, list[ET.Element]] = {}
+    for _, _, component in _components(root):
+        for name in _outputs(component):
+            producers.setdefault(name, []).append(component)
+
+    def static(name: str, depth: int) -> bool:
+        if name in leaves:
+            return True
+        components = producers.get(name, [])
+        if len(components) != 1 or depth > 20:
+            return False
+        component = components[0]
+        if component.tag not in _STATIC_TAGS:
+            return False
+        for element in component.iter():
+            if element.tag in ("min", "max", "gain", "width", "bias") and not _is_number(element.text):
+                return False
+        inputs = [(i.text or "").strip().lstrip("-").strip() for i in component.findall("input")]
+        return bool(inputs) and all(static(i, depth + 1) for i in inputs)
+
+    return static(prop, 0)
+
+
+def _producing_component(root: ET.Element, prop: str) -> tuple[ET.Element, int] | None:
+    """The (channel, index) of the last FCS component whose <output> is ``prop``."""
+    found = None
+    for channel, index, component in _components(root):
+        if prop in [(o.text or "").strip() for o in component.findall("output")]:
+            found = (channel, index)
     return found
 
 
@@ -122,28 +188,43 @@ def _aero_properties(root: ET.Element) -> set[str]:
     return {(node.text or "").strip() for node in aero.iter("property")}
 
 
-def _override_elements(surface: str, prop: str) -> list[ET.Element]:
-    override = f"aerofdi/{surface}/override-rad"
-    function = ET.fromstring(
-        f'<fcs_function name="{override}"><function><sum>'
-        f"<property>aerofdi/{surface}/offset-rad</property>"
-        f"<product><property>aerofdi/{surface}/gain-rad</property>"
-        f"<property>{_COMMAND_PROPERTY[surface]}</property></product>"
-        "</sum></function></fcs_function>"
+def _override_elements(surface: str, prop: str, with_gain: bool) -> list[ET.Element]:
+    value = f"aerofdi/{surface}/offset-rad"
+    elements = []
+    if with_gain:
+        value = f"aerofdi/{surface}/override-rad"
+        elements.append(
+            ET.fromstring(
+                f'<fcs_function name="{value}"><function><sum>'
+                f"<property>aerofdi/{surface}/offset-rad</property>"
+                f"<product><property>aerofdi/{surface}/gain-rad</property>"
+                f"<property>{_COMMAND_PROPERTY[surface]}</property></product>"
+                "</sum></function></fcs_function>"
+            )
+        )
+    elements.append(
+        ET.fromstring(
+            f'<switch name="aerofdi/{surface}/switch"><default value="{prop}"/>'
+            f'<test value="{value}">{_OVERRIDE_ACTIVE} GE 0.5</test>'
+            f"<output>{prop}</output></switch>"
+        )
     )
-    switch = ET.fromstring(
-        f'<switch name="aerofdi/{surface}/switch"><default value="{prop}"/>'
-        f'<test value="{override}">{_OVERRIDE_ACTIVE} GE 0.5</test>'
-        f"<output>{prop}</output></switch>"
-    )
-    return [function, switch]
+    return elements
 
 
 @functools.cache
-def _sanitized_model(name: str) -> tuple[bytes, tuple[tuple[str, str], ...]]:
-    """The aircraft's main XML without <input>/<output> directives and with the aerofdi override.
+def _sanitized_model(
+    name: str, override: str = "auto", forced: frozenset[str] = frozenset()
+) -> tuple[bytes, tuple[tuple[str, str, str], ...]]:
+    """The aircraft's main XML without <input>/<output> directives, prepared for the fault chain.
 
-    Returns the file bytes and the ``(surface, position_property)`` pairs that were overridden.
+    With ``override="auto"`` a surface whose position is a static function of its stick and trim
+    commands (no feedback, no actuator dynamics: e.g. every c172p surface) is driven through its command
+    (``drive = "command"``, no extra JSBSim components), any other (the 737 rudder, with its yaw damper)
+    or one in ``forced`` gets the override switch (``drive = "override"``). ``override="all"`` overrides
+    every surface, with the command-gain term used by the linearization.
+
+    Returns the file bytes and ``(surface, position_property, drive)`` for every drivable surface.
     """
     path = jsbsim_root() / "aircraft" / name / f"{name}.xml"
     ET.register_namespace("xsi", _XSI)
@@ -159,14 +240,18 @@ def _sanitized_model(name: str) -> tuple[bytes, tuple[tuple[str, str], ...]]:
     control = root.find("flight_control")
     if control is None:
         control = ET.SubElement(root, "flight_control", name="aerofdi")
-    overridden: list[tuple[str, str]] = []
+    surfaces: list[tuple[str, str, str]] = []
     declarations = [_OVERRIDE_ACTIVE]
     for surface in SURFACES:
         prop = next((p for p in _POSITION_CANDIDATES[surface] if p in aero), None)
         if prop is None:
             continue
+        leaves = {_COMMAND_PROPERTY[surface], _TRIM_COMMAND_PROPERTY[surface]}
+        if override == "auto" and surface not in forced and _is_static(root, prop, leaves):
+            surfaces.append((surface, prop, "command"))
+            continue
         producer = _producing_component(root, prop)
-        elements = _override_elements(surface, prop)
+        elements = _override_elements(surface, prop, with_gain=override == "all")
         if producer is None:
             channel = ET.SubElement(control, "channel", name=f"aerofdi {surface}")
             channel.extend(elements)
@@ -175,12 +260,12 @@ def _sanitized_model(name: str) -> tuple[bytes, tuple[tuple[str, str], ...]]:
             for offset, element in enumerate(elements, start=1):
                 channel.insert(index + offset, element)
         declarations += [f"aerofdi/{surface}/offset-rad", f"aerofdi/{surface}/gain-rad"]
-        overridden.append((surface, prop))
+        surfaces.append((surface, prop, "override"))
     for position, declared in enumerate(declarations):
         element = ET.Element("property", value="0")
         element.text = declared
         control.insert(position, element)
-    return ET.tostring(root, encoding="utf-8", xml_declaration=True), tuple(overridden)
+    return ET.tostring(root, encoding="utf-8", xml_declaration=True), tuple(surfaces)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -204,8 +289,10 @@ class SurfaceMap:
     commands, deflections_deg : tuple of float
         The measured mapping: total normalized command (stick + trim, before the FCS clip) on a grid
         over [-1, 1] and the resulting deflection in degrees (piecewise linear in between).
-    overridable : bool
-        Whether aerofdi's override reaches the position (required by the fault chain).
+    drive : str
+        How a flight sets the deflection: ``"command"`` (through the stick command, inverse mapping; the
+        path is static), ``"override"`` (aerofdi's switch sets the position) or ``"none"`` (cannot be
+        driven exactly: the fault chain refuses the aircraft).
     """
 
     surface: str
@@ -215,7 +302,7 @@ class SurfaceMap:
     trim_command_property: str
     commands: tuple[float, ...]
     deflections_deg: tuple[float, ...]
-    overridable: bool
+    drive: str
 
     @property
     def lower_deg(self) -> float:
@@ -242,11 +329,16 @@ class SurfaceMap:
             A deflection outside ``[lower_deg, upper_deg]``.
         """
         values = np.asarray(deflection_deg, dtype=float)
-        if np.any(values < self.lower_deg - 1e-9) or np.any(values > self.upper_deg + 1e-9):
+        deflections, commands = self._inverse
+        if values.size and (values.min() < deflections[0] - 1e-9 or values.max() > deflections[-1] + 1e-9):
             raise InputValueError(
                 f"deflection_deg: the {self.surface} reaches only "
                 f"[{self.lower_deg:g}, {self.upper_deg:g}] deg"
             )
+        return np.interp(values, deflections, commands)
+
+    @functools.cached_property
+    def _inverse(self) -> tuple[np.ndarray, np.ndarray]:
         deflections = np.asarray(self.deflections_deg)
         commands = np.asarray(self.commands)
         if deflections[-1] < deflections[0]:
@@ -255,7 +347,7 @@ class SurfaceMap:
             raise ConfigurationError(
                 f"deflection_deg: the {self.surface} mapping of this aircraft is not strictly monotonic"
             )
-        return np.interp(values, deflections, commands)
+        return deflections, commands
 
     def slope_deg_per_unit(self, command: float) -> float:
         """Local slope d(deflection)/d(command) at ``command`` (right derivative at a kink)."""
@@ -302,6 +394,9 @@ class Aircraft:
         ``c172p``.
     dt : float
         Integration step, s (default 0.01: the 100 Hz of paper 1, Section V).
+    override : {"auto", "all"}
+        ``"auto"`` (flights): drive surfaces with a static command path through their command and the
+        others through aerofdi's override; ``"all"`` (linearization): override every surface.
 
     Raises
     ------
@@ -316,7 +411,7 @@ class Aircraft:
     1.37
     """
 
-    def __init__(self, name: str = "c172p", *, dt: float = 0.01) -> None:
+    def __init__(self, name: str = "c172p", *, dt: float = 0.01, override: str = "auto") -> None:
         if not isinstance(name, str):
             raise UnknownAircraftError(f"name: expected an aircraft name (str), got {name!r}")
         names = _aircraft_names()
@@ -325,19 +420,26 @@ class Aircraft:
                 f"name: unknown aircraft {name!r}; the installed jsbsim "
                 f"{_jsbsim.jsbsim().__version__} ships: {', '.join(names)}"
             )
+        if override not in ("auto", "all"):
+            raise InputValueError(f"override: expected 'auto' or 'all', got {override!r}")
         self.name = name
         self.dt = as_positive_float("dt", dt)
-        self._nodes: dict[str, Any] = {}
-        self._fdm = self._load()
-        self.engine = self._engine_info()
-        self.surfaces: Mapping[str, SurfaceMap] = self._probe_surfaces()
+        self.override = override
         self.trim_result: TrimResult | None = None
+        forced: frozenset[str] = frozenset()
+        for _ in range(2):
+            self._nodes: dict[str, Any] = {}
+            self._fdm, self._drives = self._load(forced)
+            self.engine = self._engine_info()
+            self.surfaces, inexact = self._probe_surfaces()
+            if not inexact:
+                break
+            forced = frozenset(inexact)  # a command path that is not piecewise linear: override it
 
     # -- loading ----------------------------------------------------------------------------------
 
-    def _load(self) -> Any:
-        text, overridden = _sanitized_model(self.name)
-        self._overridden = dict(overridden)
+    def _load(self, forced: frozenset[str]) -> tuple[Any, dict[str, tuple[str, str]]]:
+        text, surfaces = _sanitized_model(self.name, self.override, forced)
         source = jsbsim_root()
         with tempfile.TemporaryDirectory(prefix="aerofdi-jsbsim-") as temporary:
             folder = Path(temporary) / "aircraft" / self.name
@@ -356,7 +458,7 @@ class Aircraft:
                         f"name: JSBSim failed to load {self.name!r}: {' | '.join(_jsbsim.recent_messages(4))}"
                     )
                 fdm.set_dt(self.dt)
-        return fdm
+        return fdm, {surface: (prop, drive) for surface, prop, drive in surfaces}
 
     def _engine_info(self) -> EngineInfo:
         count = int(self._fdm.get_propulsion().get_num_engines())
@@ -381,32 +483,44 @@ class Aircraft:
         finally:
             fdm.resume_integration()
 
-    def _probe_surfaces(self) -> dict[str, SurfaceMap]:
-        """Measure each surface's command -> deflection mapping and check the override."""
+    def _deflection_at(self, prop: str, command_property: str, value: float) -> float:
+        self._fdm[command_property] = value
+        self.evaluate()
+        return math.degrees(self._fdm[prop])
+
+    def _probe_surfaces(self) -> tuple[dict[str, SurfaceMap], list[str]]:
+        """Measure each surface's command -> deflection mapping and check how it can be driven.
+
+        Returns the maps and the command-driven surfaces whose mapping is not reproduced exactly by
+        linear interpolation on the probe grid (they need the override).
+        """
         fdm = self._fdm
         maps: dict[str, SurfaceMap] = {}
+        inexact: list[str] = []
+        checks = np.random.default_rng(20240601).uniform(-1.0, 1.0, 64)
         with _jsbsim.quiet():
             fdm["ic/h-sl-ft"] = 8000.0
             fdm["ic/vt-kts"] = 100.0
             fdm.run_ic()
-            for surface, prop in self._overridden.items():
+            fdm.set_trim_status(True)
+            for surface, (prop, drive) in self._drives.items():
                 command, trim_command = _COMMAND_PROPERTY[surface], _TRIM_COMMAND_PROPERTY[surface]
                 fdm[trim_command] = 0.0
-                fdm.set_trim_status(True)
-                deflections = []
-                for value in _PROBE_COMMANDS:
-                    fdm[command] = value
+                deflections = [self._deflection_at(prop, command, value) for value in _PROBE_COMMANDS]
+                if drive == "command":
+                    measured = np.array([self._deflection_at(prop, command, float(c)) for c in checks])
+                    if np.max(np.abs(measured - np.interp(checks, _PROBE_COMMANDS, deflections))) > 1e-9:
+                        inexact.append(surface)
+                else:
+                    fdm[_OVERRIDE_ACTIVE] = 1.0
+                    fdm[f"aerofdi/{surface}/offset-rad"] = 0.1
                     self.evaluate()
-                    deflections.append(math.degrees(fdm[prop]))
+                    if abs(fdm[prop] - 0.1) > 1e-12:
+                        drive = "none"
+                    fdm[_OVERRIDE_ACTIVE] = 0.0
+                    fdm[f"aerofdi/{surface}/offset-rad"] = 0.0
                 fdm[command] = 0.0
-                fdm[_OVERRIDE_ACTIVE] = 1.0
-                fdm[f"aerofdi/{surface}/offset-rad"] = 0.1
                 self.evaluate()
-                overridable = abs(fdm[prop] - 0.1) < 1e-12
-                fdm[_OVERRIDE_ACTIVE] = 0.0
-                fdm[f"aerofdi/{surface}/offset-rad"] = 0.0
-                self.evaluate()
-                fdm.set_trim_status(False)
                 maps[surface] = SurfaceMap(
                     surface=surface,
                     signal=SURFACE_SIGNALS[surface],
@@ -415,9 +529,10 @@ class Aircraft:
                     trim_command_property=trim_command,
                     commands=_PROBE_COMMANDS,
                     deflections_deg=tuple(deflections),
-                    overridable=overridable,
+                    drive=drive,
                 )
-        return maps
+            fdm.set_trim_status(False)
+        return maps, inexact
 
     # -- access -----------------------------------------------------------------------------------
 
@@ -443,8 +558,8 @@ class Aircraft:
         self.node(name).set_double_value(float(value))
 
     def require_surfaces(self) -> None:
-        """Raise :class:`~aerofdi.errors.ConfigurationError` unless all three surfaces are overridable."""
-        missing = [s for s in SURFACES if s not in self.surfaces or not self.surfaces[s].overridable]
+        """Raise :class:`~aerofdi.errors.ConfigurationError` unless all three surfaces can be driven."""
+        missing = [s for s in SURFACES if s not in self.surfaces or self.surfaces[s].drive == "none"]
         if missing:
             raise ConfigurationError(
                 f"aircraft: the fault chain needs aileron, elevator and rudder positions in radians that the "
@@ -454,14 +569,36 @@ class Aircraft:
     def set_override(self, active: bool, *, gain_deg_per_unit: float = 0.0) -> None:
         """Switch aerofdi's surface override on or off (see the module notes).
 
-        With ``active``, each surface's position becomes ``offset + gain * command``; the offsets are
-        left as they are (the caller writes them), the gains are set to ``gain_deg_per_unit`` (in degrees
-        per unit normalized command).
+        With ``active``, each overridden surface's position becomes ``offset (+ gain * command)``; the
+        offsets are left as they are (the caller writes them); the gains (``override="all"`` only) are set
+        to ``gain_deg_per_unit`` (degrees per unit normalized command).
         """
-        gain = math.radians(gain_deg_per_unit)
-        for surface in self.surfaces:
-            self[f"aerofdi/{surface}/gain-rad"] = gain
+        if self.override == "all":
+            gain = math.radians(gain_deg_per_unit)
+            for surface in self.surfaces:
+                self[f"aerofdi/{surface}/gain-rad"] = gain
         self[_OVERRIDE_ACTIVE] = 1.0 if active else 0.0
+
+    def surface_drives(self) -> list[tuple[Callable[[float], None], Callable[[np.ndarray], np.ndarray]]]:
+        """Prepare the surfaces for a flight and return, per surface (aileron, elevator, rudder), a fast
+        setter and the conversion from effective deflection (deg) to the value it takes.
+
+        Command-driven surfaces get their trim command zeroed and take the total normalized command
+        (inverse mapping); overridden surfaces take the deflection in radians.
+        """
+        self.require_surfaces()
+        self.set_override(True)
+        drives = []
+        for surface in SURFACES:
+            mapping = self.surfaces[surface]
+            if mapping.drive == "command":
+                self[mapping.trim_command_property] = 0.0
+                setter = self.node(mapping.command_property).set_double_value
+                drives.append((setter, mapping.command))
+            else:
+                setter = self.node(f"aerofdi/{surface}/offset-rad").set_double_value
+                drives.append((setter, np.radians))
+        return drives
 
     def trim(
         self,

@@ -27,7 +27,6 @@ from __future__ import annotations
 
 import array
 import math
-import operator
 import os
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
@@ -226,35 +225,38 @@ def fly(
     sensor = aircraft.engine.sensor_property
     names = _LOGGED + ((sensor,) if sensor else ())
     width = len(names)
-    getters = [aircraft.node(name).get_double_value for name in names]
-    set_da, set_de, set_dr = (aircraft.node(f"aerofdi/{s}/offset-rad").set_double_value for s in SURFACES)
+    nodes = [aircraft.node(name) for name in names]
+    get = type(nodes[0]).get_double_value  # unbound: map(get, nodes) is the fastest read loop
     throttle_setters = [aircraft.node(p).set_double_value for p in aircraft.engine.throttle_properties]
-    radians = [np.radians(plan.chain[s].effective) for s in SURFACES]
     throttle = plan.chain["engine"].effective
     buffer = array.array("d")
     extend = buffer.extend
-    call = operator.call
     run = fdm.run
     done = 0
     with _jsbsim.quiet():
         try:
             plan.scenario.turbulence.configure(aircraft, plan.turbulence_seed)
             fdm["simulation/randomseed"] = float(plan.jsbsim_seed)
-            aircraft.set_override(True, gain_deg_per_unit=0.0)
+            (set_da, to_da), (set_de, to_de), (set_dr, to_dr) = aircraft.surface_drives()
             for setter in throttle_setters:
                 setter(float(throttle[0]))
-            for a, e, r in np.radians(plan.premanoeuvre_deg).tolist():
+            pre = plan.premanoeuvre_deg
+            for a, e, r in zip(
+                to_da(pre[:, 0]).tolist(), to_de(pre[:, 1]).tolist(), to_dr(pre[:, 2]).tolist(), strict=True
+            ):
                 set_da(a)
                 set_de(e)
                 set_dr(r)
                 run()
-            set_da(float(radians[0][0]))
-            set_de(float(radians[1][0]))
-            set_dr(float(radians[2][0]))
+            da_list = to_da(plan.chain["aileron"].effective).tolist()
+            de_list = to_de(plan.chain["elevator"].effective).tolist()
+            dr_list = to_dr(plan.chain["rudder"].effective).tolist()
+            set_da(da_list[0])
+            set_de(de_list[0])
+            set_dr(dr_list[0])
             aircraft.evaluate()
-            extend(map(call, getters))
+            extend(map(get, nodes))
             mass_start = fdm["inertia/mass-slugs"]
-            da_list, de_list, dr_list = (r.tolist() for r in radians)
             throttle_varies = bool(np.any(throttle != throttle[0]))
             throttle_list = throttle.tolist()
             chunk = max(1, total // 200)
@@ -268,7 +270,7 @@ def fly(
                         for setter in throttle_setters:
                             setter(throttle_list[k])
                         run()
-                        extend(map(call, getters))
+                        extend(map(get, nodes))
                 else:
                     for a, e, r in zip(
                         da_list[start:stop], de_list[start:stop], dr_list[start:stop], strict=True
@@ -277,7 +279,7 @@ def fly(
                         set_de(e)
                         set_dr(r)
                         run()
-                        extend(map(call, getters))
+                        extend(map(get, nodes))
                 done = stop
                 if progress is not None:
                     progress(done, total)
@@ -299,30 +301,33 @@ def _convert(
     if not np.all(np.isfinite(raw)):
         row = int(np.argwhere(~np.isfinite(raw))[0][0])
         raise SimulationError(f"plan: the flight diverged (non-finite JSBSim state from t = {t[row]:.2f} s)")
-    p, q, r, u, v, w, phi, theta, psi, h, fx, fy, fz = (raw[:, i] for i in range(13))
-    fraction = (t - t[0]) / max(float(t[-1] - t[0]), 1e-12)
-    mass = mass_start + (mass_end - mass_start) * fraction
-    vt = np.sqrt(u * u + v * v + w * w)
+    columns = np.ascontiguousarray(raw.T)  # one transpose, then every operation is contiguous
+    p, q, r, u, v, w, phi, theta, psi, h, fx, fy, fz = columns[:13]
+    to_deg = 180.0 / math.pi
+    columns[:3] *= to_deg  # p, q, r
+    columns[6:8] *= to_deg  # phi, theta
+    inverse_mass = 1.0 / (mass_start + (mass_end - mass_start) * (t - t[0]) / max(float(t[-1] - t[0]), 1e-12))
+    columns[10:13] *= inverse_mass  # specific forces
     clean = {
-        "p": np.degrees(p),
-        "q": np.degrees(q),
-        "r": np.degrees(r),
-        "beta": np.degrees(np.arctan2(v, np.hypot(u, w))),
-        "alpha": np.degrees(np.arctan2(w, u)),
-        "u": u.copy(),
-        "v": v.copy(),
-        "w": w.copy(),
-        "phi": np.degrees(phi),
-        "theta": np.degrees(theta),
-        "psi": np.degrees(np.unwrap(psi)),
-        "vt_kt": vt / KT_TO_FPS,
-        "h": h.copy(),
-        "ax": fx / mass,
-        "ay": fy / mass,
-        "az": fz / mass,
+        "p": p,
+        "q": q,
+        "r": r,
+        "beta": np.arctan2(v, np.hypot(u, w)) * to_deg,
+        "alpha": np.arctan2(w, u) * to_deg,
+        "u": u,
+        "v": v,
+        "w": w,
+        "phi": phi,
+        "theta": theta,
+        "psi": (np.unwrap(psi) if np.any(np.abs(np.diff(psi)) > math.pi) else psi) * to_deg,
+        "vt_kt": np.sqrt(u * u + v * v + w * w) * (1.0 / KT_TO_FPS),
+        "h": h,
+        "ax": fx,
+        "ay": fy,
+        "az": fz,
     }
     if sensor_signal is not None:
-        clean[sensor_signal] = raw[:, 13].copy()
+        clean[sensor_signal] = columns[13]
     return clean
 
 
@@ -339,14 +344,14 @@ def _reading(
     seed: int,
     fault_stream: int,
 ) -> np.ndarray:
-    """A sensor's output: faults applied to (true + intrinsic noise)."""
+    """A sensor's output: faults applied to (true + intrinsic noise); may return ``true`` itself."""
     value = true
     if noise_settings.active and signal in noise_settings.signals:
         rng = _rng(seed, _STREAM_NOISE, _NOISE_ORDER.index(signal))
         value = noise(t, true, rng=rng, snr=noise_settings.snr, snr_kind=noise_settings.kind)
     if faults:
         value = apply_faults(t, value, faults, rng=_rng(seed, fault_stream, _NOISE_ORDER.index(signal)))
-    return value if value is not true else true.copy()
+    return value
 
 
 def _linkage_sensor_faults(faults: Iterable[ActuatorFault], channel: str, trim_value: float) -> list[Fault]:
@@ -452,7 +457,11 @@ def make_record(plan: FlightPlan, clean: Mapping[str, np.ndarray], aircraft: Air
     for surface in SURFACES:
         data[f"{SURFACE_SIGNALS[surface]}_true"] = plan.chain[surface].effective
     data["thr_true"] = plan.chain["engine"].effective
-    record = pd.DataFrame({name: np.ascontiguousarray(values, dtype=float) for name, values in data.items()})
+    names = list(data)
+    block = np.empty((t.shape[0], len(names)), order="F")  # one block, no copy in the DataFrame
+    for column, name in enumerate(names):
+        block[:, column] = data[name]
+    record = pd.DataFrame(block, columns=names, copy=False)
     record.attrs["aerofdi"] = _metadata(plan, aircraft, list(record.columns))
     return record
 

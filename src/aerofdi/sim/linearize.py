@@ -275,7 +275,7 @@ def linearize(
         outputs = [part.strip() for part in outputs.split(",") if part.strip()]
     if not outputs:
         raise InputValueError("outputs: at least one output is required")
-    model = Aircraft(name, dt=step)
+    model = Aircraft(name, dt=step, override="all")
     model.require_surfaces()
     trimmed = trim(model, condition)
     module = _jsbsim.jsbsim()
