@@ -16,7 +16,8 @@ from __future__ import annotations
 
 from importlib.metadata import PackageNotFoundError, version
 
-from aerofdi import errors
+from aerofdi import errors, faults
+from aerofdi.faults import Fault, apply_faults
 from aerofdi.laurent import laurent_coefficients
 from aerofdi.lti import (
     EraResult,
@@ -66,3 +67,35 @@ __all__ += [  # aerofdi.transmissibility, aerofdi.residuals, aerofdi.laurent
     "laurent_coefficients",
     "windowed_norm",
 ]
+__all__ += ["Fault", "apply_faults", "faults"]  # aerofdi.faults (NumPy only)
+
+# aerofdi.sim (JSBSim) and aerofdi.io (pandas) load on first use, so ``import aerofdi`` stays light.
+_LAZY = {
+    "sim": ("aerofdi.sim", None),
+    "io": ("aerofdi.io", None),
+    "read_flight": ("aerofdi.io", "read_flight"),
+    "write_flight": ("aerofdi.io", "write_flight"),
+    "read_linear_model": ("aerofdi.io", "read_linear_model"),
+    "write_linear_model": ("aerofdi.io", "write_linear_model"),
+    "Aircraft": ("aerofdi.sim", "Aircraft"),
+    "LinearModel": ("aerofdi.sim", "LinearModel"),
+    "Scenario": ("aerofdi.sim", "Scenario"),
+    "linearize": ("aerofdi.sim", "linearize"),
+    "list_scenarios": ("aerofdi.sim", "list_scenarios"),
+    "load_scenario": ("aerofdi.sim", "load_scenario"),
+    "simulate": ("aerofdi.sim", "simulate"),
+    "simulate_many": ("aerofdi.sim", "simulate_many"),
+}
+__all__ += sorted(_LAZY)  # aerofdi.sim, aerofdi.io (lazy)
+
+
+def __getattr__(name: str):  # PEP 562: lazy attributes
+    if name in _LAZY:
+        import importlib
+
+        module_name, attribute = _LAZY[name]
+        module = importlib.import_module(module_name)
+        value = module if attribute is None else getattr(module, attribute)
+        globals()[name] = value
+        return value
+    raise AttributeError(f"module 'aerofdi' has no attribute {name!r}")
