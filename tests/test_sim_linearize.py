@@ -140,3 +140,12 @@ def test_737_linearizes_with_throttle_and_vt_output():
     assert jet.C[0, jet.state_names.index("vt")] == pytest.approx(1.0 / KT_TO_FPS)
     eigenvalues = np.linalg.eigvals(jet.A)
     assert np.all(eigenvalues.real < 1e-3)  # no spurious unstable modes
+
+
+def test_linearization_is_quiet_and_writes_no_files(tmp_path, monkeypatch, capfd):
+    monkeypatch.chdir(tmp_path)
+    linearize("737", {"altitude_ft": 8000.0, "airspeed_kt": 250.0}, outputs=["p"])
+    captured = capfd.readouterr()
+    assert captured.out == ""
+    assert captured.err == ""
+    assert list(tmp_path.iterdir()) == []

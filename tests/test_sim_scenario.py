@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import textwrap
 
+import numpy as np
 import pytest
 
 from aerofdi.errors import ScenarioError
@@ -166,3 +167,70 @@ def test_user_excitation_from_csv_next_to_the_toml(tmp_path):
     record = simulate(scenario)
     trim = record.attrs["aerofdi"]["trim"]["deflections_deg"]
     assert record["da_cmd"].iloc[-1] - trim["da"] == pytest.approx(1.0)
+
+
+ISSUE_EXAMPLE = """
+aircraft = "c172p"
+[trim]
+altitude_ft = 8000.0
+airspeed_kt = 100.58
+[run]
+duration_s = 500.0
+dt_s = 0.01
+seed = 0
+[excitation]
+kind = "seed1"          # seed1 | seed2 | multisine | chirp | doublet | none
+amplitude_deg = 1.0
+[noise]
+snr = 50.0
+kind = "std"            # std | power
+signals = ["p", "q", "r", "beta"]
+[turbulence]
+level = "none"
+[[sensor_fault]]
+signal = "p"
+kind = "drift"          # bias | drift | stuck | scale | saturation | rate_saturation | deadzone | jam
+onset_s = 300.0
+slope = 0.05            # per kind: value, slope, factor, limit, rate, width ...
+[[actuator_fault]]
+surface = "aileron"     # aileron | elevator | rudder | engine
+component = "linkage"   # linkage | surface | linkage_sensor
+kind = "stuck"
+onset_s = 16.0
+"""
+
+
+def test_the_issue_schema_example_parses(tmp_path):
+    scenario = load_scenario(_write(tmp_path, ISSUE_EXAMPLE, "issue.toml"))
+    assert scenario.sensor_faults[0].fault.params == {"slope": 0.05}
+    assert scenario.actuator_faults[0].component == "linkage"
+    assert scenario.noise.kind == "std"
+
+
+def test_healthy_737_scenario_flies():
+    scenario = load_scenario("healthy-737")
+    assert scenario.aircraft == "737"
+    record = simulate(scenario)
+    assert record["vt_kt_true"].iloc[0] == pytest.approx(460.0, abs=1e-6)
+    assert record["h_true"].iloc[0] == pytest.approx(30000.0, abs=1e-6)
+    assert "n1" in record.columns
+    assert np.isfinite(record.to_numpy()).all()
+
+
+def test_engine_sensor_name_must_match_the_aircraft(tmp_path):
+    path = _write(
+        tmp_path,
+        """
+        aircraft = "737"
+        [trim]
+        altitude_ft = 8000.0
+        airspeed_kt = 250.0
+        [run]
+        duration_s = 1.0
+        [noise]
+        snr = 50.0
+        signals = ["rpm"]
+        """,
+    )
+    with pytest.raises(ValueError, match="n1"):
+        simulate(path)

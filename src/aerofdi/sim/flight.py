@@ -144,6 +144,17 @@ def plan_flight(scenario: Scenario, aircraft: Aircraft, trim_result: TrimResult)
         The aircraft cannot drive all three surfaces, or a fault does not fit the flight.
     """
     aircraft.require_surfaces()
+    sensor = aircraft.engine.sensor_signal
+    for name in scenario.noise.signals if scenario.noise.active else ():
+        if name in _ENGINE_SENSORS and name != sensor:
+            raise ConfigurationError(
+                f"noise: signal {name!r} does not exist on the {aircraft.name} "
+                f"(its engine sensor is {sensor!r})"
+            )
+    if sensor is None and any(
+        item.surface == "engine" and item.component == "linkage_sensor" for item in scenario.actuator_faults
+    ):
+        raise ConfigurationError(f"actuator_fault: the {aircraft.name} has no engine speed sensor to fault")
     run = scenario.run
     seed = run.seed
     t = np.arange(run.samples) * run.dt_s
@@ -434,10 +445,6 @@ def make_record(plan: FlightPlan, clean: Mapping[str, np.ndarray], aircraft: Air
     if sensor:
         faults = _linkage_sensor_faults(scenario.actuator_faults, "engine", float(clean[sensor][0]))
         data[sensor] = _reading(t, clean[sensor], faults, scenario.noise, sensor, seed, _STREAM_SENSOR_FAULT)
-    elif any(
-        item.surface == "engine" and item.component == "linkage_sensor" for item in scenario.actuator_faults
-    ):
-        raise ConfigurationError(f"actuator_fault: the {aircraft.name} has no engine speed sensor to fault")
     for surface, command in zip(SURFACES, COMMANDS[:3], strict=True):
         data[command] = plan.chain[surface].command
     data["thr_cmd"] = plan.chain["engine"].command

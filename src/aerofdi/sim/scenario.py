@@ -21,8 +21,9 @@ be passed by path. Schema (every key optional except where noted; unknown keys a
                         component = linkage | surface | linkage_sensor, kind, onset_s, end_s, parameters
 
 Fault parameters are in the faulted signal's record units (see :mod:`aerofdi.sim.columns`):
-``value, slope, factor, limit, lower, upper, rate, width, reference ("trim" or a number), effectiveness,
-offset, snr, std, snr_kind``.
+``value, slope, factor, limit, lower, upper, rate, width, reference, effectiveness, offset, snr, std,
+snr_kind``. ``reference = "trim"`` means the trim deflection (throttle) for an actuator fault, and the
+signal's value at t = 0 for a sensor fault (the trim value unless a pre-manoeuvre is flown).
 """
 
 from __future__ import annotations
