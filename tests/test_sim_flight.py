@@ -383,3 +383,28 @@ def test_jsbsim_sees_exactly_the_effective_deflection(aircraft, condition):
         assert seen == pytest.approx(plan.chain[surface].effective[-1], abs=1e-12), surface
     assert np.ptp(plan.chain["rudder"].effective[plan.t >= 5.0]) == 0.0
     assert np.all(np.isfinite(clean["r"]))
+
+
+def test_timing_convention_row_k_holds_state_at_tk_and_input_from_tk():
+    """A step in the deflection moves the specific force in its own row; the rates follow one row later."""
+    record = simulate(
+        Scenario(
+            name="step",
+            run=RunSettings(duration_s=4.0),
+            excitation=Excitation(kind="doublet", amplitude_deg=2.0, start_s=1.0, width_s=0.5, gap_s=1.0),
+        )
+    )
+
+    def first_step(column):
+        return int(np.argmax(np.abs(np.diff(record[column].to_numpy())) > 1.0)) + 1
+
+    k_aileron, k_elevator = first_step("da_true"), first_step("de_true")
+    assert record["t"].iloc[k_aileron] == pytest.approx(1.0)
+    assert record["t"].iloc[k_elevator] == pytest.approx(2.0)
+    az = record["az_true"].to_numpy()
+    jump, before = abs(az[k_elevator] - az[k_elevator - 1]), abs(az[k_elevator - 1] - az[k_elevator - 2])
+    assert jump > 0.5  # ft/s^2: lift from the elevator acts at once (feedthrough, same row)
+    assert jump > 50 * before
+    p = record["p_true"].to_numpy()
+    assert abs(p[k_aileron] - p[k_aileron - 1]) < 1e-6  # the state has not moved yet
+    assert abs(p[k_aileron + 1] - p[k_aileron]) > 0.05  # deg/s: it moves over the next step
