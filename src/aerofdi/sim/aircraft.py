@@ -431,7 +431,13 @@ class Aircraft:
             self._nodes: dict[str, Any] = {}
             self._fdm, self._drives = self._load(forced)
             self.engine = self._engine_info()
-            self.surfaces, inexact = self._probe_surfaces()
+            try:
+                self.surfaces, inexact = self._probe_surfaces()
+            except Exception as exc:  # JSBSim's own errors (e.g. properties only FlightGear defines)
+                first_line = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
+                raise SimulationError(
+                    f"name: JSBSim cannot run the {name!r} model on its own ({first_line})"
+                ) from None
             if not inexact:
                 break
             forced = frozenset(inexact)  # a command path that is not piecewise linear: override it
