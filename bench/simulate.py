@@ -9,10 +9,13 @@ Timed (load and trim excluded, medians of several repeats, same c172p model and 
 * ``stock run()``: ``fdm.run()`` on the unmodified model loaded by jsbsim itself;
 * ``aerofdi``: :func:`aerofdi.sim.plan_flight` + :func:`~aerofdi.sim.fly` + :func:`~aerofdi.sim.make_record`
   for a scenario with SNR-50 noise, a rate-gyro drift, and aileron linkage + linkage-sensor faults
-  (chain evaluated, 13 properties logged per step, record built with metadata).
+  (chain evaluated, 14 properties logged per step, record built with metadata).
 
 ``aerofdi flight`` (chain + stepping + logging + unit conversion) is what the <= 1.3x requirement is about;
 ``aerofdi total`` adds the sensor model and record assembly done after the run (:func:`make_record`).
+Times are CPU times of this process (the machine is shared). The floor is the logging itself: 14 property
+reads per step through JSBSim's Python API at ~70 ns each in the loop, about 19% of a 5.4 us c172p step
+here; the three command writes add ~1%, the vectorized chain and unit conversion ~4%.
 
 Then parallel flights: :func:`aerofdi.sim.simulate_many` on 8 flights of 500 s with 1 and 2 processes
 (process start-up included; records returned through pickles, or written to Parquet by the workers).
