@@ -3,8 +3,8 @@
 Flight records (DESIGN.md, "Conventions") are :class:`pandas.DataFrame` tables with a uniform time column
 ``t`` and one column per signal; their metadata lives in ``record.attrs["aerofdi"]`` (a JSON-ready dict).
 
-* Parquet (``.parquet``, ``.pq``): the metadata is stored as a JSON string under the key ``aerofdi`` of the
-  file's key-value metadata.
+* Parquet (``.parquet``, ``.pq``, zstd-compressed): the metadata is stored as a JSON string under the key
+  ``aerofdi`` of the file's key-value metadata.
 * CSV (``.csv``): the metadata goes into a side file ``<name>.csv.json``. Floats are written with their
   shortest round-trip representation and read back exactly.
 
@@ -136,7 +136,8 @@ def write_flight(
             schema_metadata[METADATA_KEY.encode()] = text.encode("utf-8")
             table = table.replace_schema_metadata(schema_metadata)
             with atomic_path(target, FlightFileError) as temporary:
-                pq.write_table(table, temporary)
+                # No dictionary encoding (useless on float signals and 6x slower), zstd compression.
+                pq.write_table(table, temporary, use_dictionary=False, compression="zstd")
         else:
             with atomic_path(target, FlightFileError) as temporary:
                 frame.to_csv(temporary, index=False)
