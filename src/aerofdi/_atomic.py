@@ -30,6 +30,7 @@ def atomic_path(path: str | os.PathLike[str], error: type[OSError] = FlightFileE
     handle, temporary = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=folder)
     os.close(handle)
     temporary_path = Path(temporary)
+    os.chmod(temporary_path, 0o666 & ~_umask())  # mkstemp makes 0600; outputs get the usual mode
     try:
         yield temporary_path
         os.replace(temporary_path, target)
@@ -37,6 +38,12 @@ def atomic_path(path: str | os.PathLike[str], error: type[OSError] = FlightFileE
         with contextlib.suppress(FileNotFoundError):
             temporary_path.unlink()
         raise
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
 
 
 def _write_with(path: str | os.PathLike[str], writer: Callable[[Path], None], error: type[OSError]) -> Path:

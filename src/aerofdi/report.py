@@ -141,12 +141,12 @@ class Report:
         css = ' class="note"' if note else ""
         self._parts.append(f"<p{css}>{html.escape(text)}</p>")
 
-    def figure(self, name: str, fig: Figure, caption: str) -> Path:
-        """Embed ``fig`` (and write it as ``<folder>/<name>.png``)."""
+    def figure(self, name: str, fig: Figure, caption: str, *, dpi: int = 110) -> Path:
+        """Embed ``fig`` (and write it as ``<folder>/<name>.png`` at ``dpi``)."""
         if not name or any(ch in name for ch in "/\\"):
             raise InputValueError(f"name: must be a plain file stem, got {name!r}")
         path = self.folder / f"{name}.png"
-        data = save_figure(fig, path)
+        data = save_figure(fig, path, dpi=dpi)
         encoded = base64.b64encode(data).decode("ascii")
         self.figures.append(path)
         self._parts.append(
