@@ -2,6 +2,10 @@
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+from typing import Any
+
 import typer
 
 app = typer.Typer(
@@ -19,49 +23,98 @@ def main() -> None:
 
 @app.command()
 def demo(
-    r: int = typer.Option(50, help="Window length minus one (r + 1 output samples)."),
-    l: int = typer.Option(2, help="Reconstruction delay."),
-    seed: int = typer.Option(0, help="Seed of the standard normal input."),
+    out: Path = typer.Option(
+        Path("aerofdi-demo"), "--out", help="Folder for report.html, PNGs, summary.json."
+    ),
+    quick: bool = typer.Option(False, "--quick", help="Reduced run of the same code (<= 60 s)."),
 ) -> None:
-    """Paper 2 Examples 1-4: the invariant zero and the l-delay reconstruction error along one window."""
-    from rich.console import Console
+    """Both papers end to end: paper 1's gyro-drift study and paper 2's control-surface diagnosis.
+
+    Writes OUT/report.html (self-contained), the figures as PNG and OUT/summary.json.
+    """
+    from aerofdi.errors import AerofdiError
+    from aerofdi.studies.demo import run_demo
+
+    console = _console()
+    try:
+        with _progress(console) as progress:
+            task = progress.add_task("starting", total=1.0)
+
+            def update(message: str, fraction: float) -> None:
+                progress.update(task, description=message, completed=fraction)
+
+            outcome = run_demo(out, quick=quick, progress=update)
+    except (AerofdiError, OSError) as exc:
+        raise _fail(exc) from None
+    _print_demo(console, outcome)
+
+
+def _print_demo(console: Any, outcome: Any) -> None:
     from rich.table import Table
 
-    from aerofdi.studies.paper2_examples import run_paper2_examples
-
-    results = run_paper2_examples(r=r, l=l, seed=seed)
+    summary = outcome.summary
     table = Table(
-        title=f"Paper 2, Examples 1-4: {l}-delay input reconstruction, window r = {r} "
-        f"(input N(0,1), seed {seed})"
+        title="Paper 1: rate-gyro drift detection (trailing E(k), w = "
+        f"{summary['transmissibility']['settings']['w']})"
     )
-    for column in (
-        "example",
-        "zero",
-        "error k=0",
-        f"error k={(r - l + 1) // 2}",
-        f"error k={r - l}",
-        "ratio",
-        "behaviour",
-    ):
-        table.add_column(column, justify="right" if column.startswith(("zero", "error", "ratio")) else "left")
-    for result in results:
+    for column in ("fault", "sensor", "onset s", "detected s", "delay s", "false alarms before onset"):
+        table.add_column(column)
+    for case in summary["transmissibility"]["cases"]:
         table.add_row(
-            result.name,
-            f"{result.zero:g}",
-            f"{result.error_start:.3e}",
-            f"{result.error_middle:.3e}",
-            f"{result.error_end:.3e}",
-            f"{result.ratio:.4f}",
-            result.behaviour,
+            str(case["fault"]),
+            str(case.get("sensor") or "-"),
+            _number(case.get("onset_s")),
+            _number(case.get("detected_s")),
+            _number(case.get("delay_s")),
+            str(case.get("false_alarms_before_onset", "-")),
         )
-    Console().print(table)
+    console.print(table)
+    reconstruction = summary["reconstruction"]
+    table = Table(title="Paper 2: Table 3 verdicts match the injected faults")
+    table.add_column("variant")
+    table.add_column("cases")
+    table.add_column("all correct")
+    for variant, correct in reconstruction["all_correct"].items():
+        count = sum(
+            1
+            for case in reconstruction["cases"]
+            if "/".join((case["plant"], case["markov"], case["processing"])) == variant
+        )
+        table.add_row(variant, str(count), "[green]yes[/]" if correct else "[red]no[/]")
+    console.print(table)
+    console.print(
+        f"wrote [bold]{outcome.report}[/] ({len(outcome.figures)} figures) and "
+        f"[bold]{outcome.summary_path}[/] in {outcome.seconds:.1f} s",
+        highlight=False,
+    )
+
+
+def _number(value: Any) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def _console(stderr: bool = False) -> Any:
+    from rich.console import Console
+
+    return Console(stderr=stderr)
+
+
+def _progress(console: Any) -> Any:
+    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+
+    return Progress(
+        TextColumn("[bold]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.percentage:>3.0f}%"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=True,
+    )
 
 
 def _fail(exc: Exception) -> typer.Exit:
     """Print an aerofdi error as one clean line on stderr and return the exit to raise."""
-    from rich.console import Console
-
-    Console(stderr=True).print(f"[bold red]error:[/] {type(exc).__name__}: {exc}", highlight=False)
+    _console(stderr=True).print(f"[bold red]error:[/] {type(exc).__name__}: {exc}", highlight=False)
     return typer.Exit(code=1)
 
 
@@ -165,6 +218,234 @@ def linearize_command(
         f"inputs {', '.join(model.input_names)} (deg), outputs {', '.join(model.output_names)}",
         highlight=False,
     )
+
+
+def _read_flight(path: Path) -> Any:
+    from aerofdi.io import read_flight
+
+    return read_flight(path)
+
+
+@app.command("fit")
+def fit_command(
+    flight: Path = typer.Argument(
+        ..., help="Healthy flight record (*.parquet or *.csv with the DESIGN.md columns)."
+    ),
+    inputs: str = typer.Option(..., "--inputs", help="Pseudo-inputs, comma-separated (e.g. p,q,beta)."),
+    outputs: str = typer.Option(..., "--outputs", help="Pseudo-outputs, comma-separated (e.g. r)."),
+    lags: str = typer.Option(
+        "-50:50", "--lags", help="Lags -D:R of the noncausal FIR model (paper 1 eq. 12)."
+    ),
+    train: str | None = typer.Option(None, "--train", help="Training span T0:T1 in s (default: first half)."),
+    validate: str | None = typer.Option(
+        None, "--validate", help="Healthy validation span T0:T1 in s (default: the rest)."
+    ),
+    window: int = typer.Option(1000, "--window", help="Window w of the monitoring statistic (samples)."),
+    regularization: str | None = typer.Option(None, "--regularization", help="none, ridge or tc."),
+    calibrate: list[Path] = typer.Option(
+        [], "--calibrate", help="Further healthy flights for the threshold statistics (repeatable)."
+    ),
+    output: Path = typer.Option(..., "-o", "--output", help="Model file to write (JSON)."),
+) -> None:
+    """Identify a transmissibility operator from healthy data (paper 1, eqs. 12-19) and save it."""
+    from aerofdi.errors import AerofdiError
+    from aerofdi.records import fit_record, parse_lags, parse_names, parse_span
+
+    console = _console()
+    try:
+        record = _read_flight(flight)
+        d, r = parse_lags(lags)
+        names_in, names_out = parse_names(inputs, "inputs"), parse_names(outputs, "outputs")
+        extra = [_read_flight(path) for path in calibrate]
+        with console.status(f"fitting ({', '.join(names_in)}) -> {', '.join(names_out)}, lags -{d}..{r}"):
+            model = fit_record(
+                record,
+                names_in,
+                names_out,
+                r=r,
+                d=d,
+                train=parse_span(train, "train"),
+                validate=parse_span(validate, "validate"),
+                w=window,
+                regularization=None if regularization in (None, "none") else regularization,
+                calibration=extra,
+            )
+        model.save(output)
+    except (AerofdiError, OSError) as exc:
+        raise _fail(exc) from None
+    validation = model.statistics.get("validation", {})
+    basis = model.statistics["monitoring"]
+    console.print(
+        f"wrote [bold]{output}[/]: {len(model.lags)} lags x {len(names_in)} inputs -> "
+        f"{', '.join(names_out)}, cost V = {model.cost:.4g}, condition {model.condition_number:.3g}; "
+        "validation residual std "
+        f"{', '.join(f'{v:.4g}' for v in validation.get('std', []))}; threshold basis "
+        f"{sum(len(v) for v in basis['maxima'].values())} segment maxima over {basis['healthy_hours']:.3g} h",
+        highlight=False,
+    )
+    if not extra:
+        console.print(
+            "[yellow]note:[/] thresholds will rest on this one flight's validation span; a threshold "
+            "calibrated on one trajectory false-alarms on the next (add --calibrate FLIGHT ...)."
+        )
+
+
+@app.command("monitor")
+def monitor_command(
+    flight: Path = typer.Argument(..., help="Flight record to monitor."),
+    model_path: Path = typer.Option(..., "--model", help="Model file from 'aerofdi fit'."),
+    window: int | None = typer.Option(None, "--window", help="Window w (samples; default: the model's)."),
+    far: float = typer.Option(0.01, "--far", help="False alarms per flight hour the threshold is set for."),
+    threshold: float | None = typer.Option(None, "--threshold", help="Fixed threshold instead of --far."),
+    persistence: int = typer.Option(1, "--persistence", help="Samples above threshold to raise an alarm."),
+    output: Path | None = typer.Option(
+        None, "-o", "--output", help="Write residuals and alarms (Parquet/CSV)."
+    ),
+    as_json: bool = typer.Option(False, "--json", help="Print the result as JSON."),
+) -> None:
+    """Residual (paper 1 eq. 21), trailing windowed norm (eq. 23) and alarms of a flight."""
+    from aerofdi.errors import AerofdiError
+    from aerofdi.io import write_flight
+    from aerofdi.records import monitor_record
+    from aerofdi.transmissibility import Transmissibility
+
+    try:
+        model = Transmissibility.load(model_path)
+        record = _read_flight(flight)
+        result = monitor_record(
+            record, model, w=window, far_per_hour=far, threshold=threshold, persistence=persistence
+        )
+        if output is not None:
+            table = result.to_table(model.output_names)
+            table.attrs["aerofdi"] = {
+                "monitor": {
+                    "model": str(model_path),
+                    "w": result.w,
+                    "thresholds": {k: v.to_dict() for k, v in result.thresholds.items()},
+                }
+            }
+            write_flight(output, table)
+    except (AerofdiError, OSError) as exc:
+        raise _fail(exc) from None
+    values = [th.value for th in result.thresholds.values()]
+    payload = {
+        "first_alarm_s": result.first_alarm_s,
+        "alarms": result.alarms,
+        "threshold": values[0] if len(values) == 1 else values,
+        "thresholds": {name: th.to_dict() for name, th in result.thresholds.items()},
+        "w": result.w,
+    }
+    if as_json:
+        typer.echo(json.dumps(payload, indent=2))
+        return
+    console = _console()
+    first = "none" if result.first_alarm_s is None else f"{result.first_alarm_s:.2f} s"
+    console.print(
+        f"{flight}: {len(result.alarms)} alarm episode(s), first alarm {first}; threshold "
+        + ", ".join(f"{name} {th.value:.4g} ({th.method})" for name, th in result.thresholds.items()),
+        highlight=False,
+    )
+    for alarm in result.alarms[:20]:
+        console.print(f"  alarm on {alarm['signal']} at {alarm['t_s']:.2f} s", highlight=False)
+
+
+def _read_model(path: Path) -> Any:
+    from aerofdi.io import read_linear_model
+
+    return read_linear_model(path)
+
+
+@app.command("reconstruct")
+def reconstruct_command(
+    flight: Path = typer.Argument(..., help="Flight record with the model's output columns."),
+    system: Path = typer.Option(
+        ..., "--system", help="Discrete linear model from 'aerofdi linearize' (*.npz)."
+    ),
+    r: int = typer.Option(20, "--r", help="Window length minus one (paper 2: 20)."),
+    l: int = typer.Option(2, "--l", help="Reconstruction delay l (paper 2: 2)."),
+    position: str = typer.Option(
+        "auto", "--position", help="Window position kept: auto, latest, earliest, mean or an integer."
+    ),
+    output: Path = typer.Option(..., "-o", "--output", help="Reconstructed inputs to write (Parquet/CSV)."),
+) -> None:
+    """Reconstruct control-surface deflections from flight sensors (paper 2, eq. 21, ERA L_r)."""
+    from aerofdi.errors import AerofdiError
+    from aerofdi.io import write_flight
+    from aerofdi.records import reconstruct_record
+
+    console = _console()
+    try:
+        model = _read_model(system)
+        record = _read_flight(flight)
+        kept: str | int = int(position) if position.lstrip("-").isdigit() else position
+        table = reconstruct_record(record, model, r=r, l=l, position=kept)
+        write_flight(output, table)
+    except (AerofdiError, OSError) as exc:
+        raise _fail(exc) from None
+    info = table.attrs["aerofdi"]["reconstruction"]
+    console.print(
+        f"wrote [bold]{output}[/]: {', '.join(c for c in table.columns if c != 't')} from "
+        f"{', '.join(info['outputs'])} (ERA order {info['order']}, delay {info['delay_samples']} samples)",
+        highlight=False,
+    )
+
+
+@app.command("diagnose")
+def diagnose_command(
+    flight: Path = typer.Argument(..., help="Flight record with *_cmd, *_link and the model's outputs."),
+    system: Path = typer.Option(
+        ..., "--system", help="Discrete linear model from 'aerofdi linearize' (*.npz)."
+    ),
+    r: int = typer.Option(20, "--r", help="Window length minus one."),
+    l: int = typer.Option(2, "--l", help="Reconstruction delay."),
+    healthy: str | None = typer.Option(
+        "0:10",
+        "--healthy",
+        help="Span T0:T1 (s) assumed healthy, for the "
+        "spreads of the equality tests; 'none' for the floor only.",
+    ),
+    window_s: float = typer.Option(0.5, "--window", help="Discrepancy window (s)."),
+    threshold: float = typer.Option(4.0, "--threshold", help="Equality threshold (multiples of the spread)."),
+    atol: float = typer.Option(0.075, "--atol", help="Floor of the spreads (deg)."),
+    output: Path | None = typer.Option(None, "-o", "--output", help="Write the case of each sample."),
+    as_json: bool = typer.Option(False, "--json", help="Print the verdicts as JSON."),
+) -> None:
+    """Paper 2 Table 3 over time, per surface: linkage sensor, linkage or surface faulty?"""
+    from aerofdi.diagnosis import CASE_CONDITIONS
+    from aerofdi.errors import AerofdiError
+    from aerofdi.io import write_flight
+    from aerofdi.records import diagnose_record, parse_span
+
+    try:
+        model = _read_model(system)
+        record = _read_flight(flight)
+        span = None if healthy in (None, "none") else parse_span(healthy, "healthy")
+        report = diagnose_record(
+            record, model, r=r, l=l, window_s=window_s, healthy=span, threshold=threshold, atol=atol
+        )
+        if output is not None:
+            write_flight(output, report.cases_table())
+    except (AerofdiError, OSError) as exc:
+        raise _fail(exc) from None
+    summary = report.summary()
+    if as_json:
+        typer.echo(json.dumps(summary, indent=2))
+        return
+    from rich.table import Table
+
+    table = Table(title=f"Table 3 diagnosis of {flight}")
+    for column in ("channel", "case", "condition", "components", "first fault s"):
+        table.add_column(column)
+    for channel, verdict in summary.items():
+        components = ", ".join(f"{k} {v}" for k, v in verdict.items() if k not in ("case", "first_fault_s"))
+        table.add_row(
+            channel,
+            str(verdict["case"]),
+            CASE_CONDITIONS[verdict["case"]],
+            components,
+            _number(verdict["first_fault_s"]),
+        )
+    _console().print(table)
 
 
 if __name__ == "__main__":  # pragma: no cover

@@ -17,6 +17,7 @@ import numpy as np
 import pandas as pd
 
 from aerofdi._validate import as_int, as_positive_float
+from aerofdi.detection import Threshold, alarm_mask, alarm_onsets, calibrate_threshold, segment_maxima
 from aerofdi.diagnosis import ENGINE_COMPONENTS, TableThreeResult, table3
 from aerofdi.errors import (
     ConfigurationError,
@@ -28,12 +29,18 @@ from aerofdi.errors import (
 )
 from aerofdi.lti import markov_parameters
 from aerofdi.reconstruction import InputReconstructor
+from aerofdi.residuals import windowed_norm
+from aerofdi.transmissibility import Transmissibility
 
 __all__ = [
     "INPUT_SURFACES",
     "SURFACE_INPUTS",
     "DiagnosisReport",
+    "MonitorResult",
     "diagnose_record",
+    "fit_record",
+    "monitor_record",
+    "parse_lags",
     "parse_names",
     "parse_span",
     "reconstruct_record",
@@ -41,6 +48,7 @@ __all__ = [
     "record_dt",
     "record_signals",
     "span_mask",
+    "thresholds_from_model",
 ]
 
 #: Linear-model input name -> chain channel (paper 2 Section VI: aileron, elevator, rudder; engine).
@@ -77,6 +85,18 @@ def parse_span(text: str | None, what: str) -> tuple[float, float] | None:
     if not start < end:
         raise InputValueError(f"{what}: START must be before END, got {text!r}")
     return start, end
+
+
+def parse_lags(text: str) -> tuple[int, int]:
+    """``"-50:50"`` -> ``(d, r) = (50, 50)``: lags ``-d .. r`` of paper 1 eq. (12)."""
+    parts = text.split(":")
+    try:
+        low, high = (int(part) for part in parts)
+    except ValueError:
+        raise InputValueError(f"lags: expected -D:R with integers (e.g. -50:50), got {text!r}") from None
+    if len(parts) != 2 or low > 0 or high < 0:
+        raise InputValueError(f"lags: expected -D:R with D >= 0 and R >= 0 (e.g. -50:50), got {text!r}")
+    return -low, high
 
 
 def record_signals(record: pd.DataFrame, names: Sequence[str], what: str = "signals") -> np.ndarray:
@@ -343,3 +363,216 @@ def diagnose_record(
                 kwargs["healthy"] = usable
         results[channel] = table3(command, estimate, sensor, **kwargs)
     return DiagnosisReport(t=t, results=results, estimates=estimates, window=window)
+
+
+_MONITORING = "monitoring"
+
+
+def _trailing_norms(model: Transmissibility, record: pd.DataFrame, w: int) -> np.ndarray:
+    """Per-output trailing windowed residual norm ``(N, q)`` (eq. 23 over samples k-w..k)."""
+    y_in = record_signals(record, model.input_names, "model inputs")
+    y_out = record_signals(record, model.output_names, "model outputs")
+    residual = model.residual(y_in, y_out)
+    return windowed_norm(residual, w, align="trailing", per_column=True)
+
+
+def fit_record(
+    record: pd.DataFrame,
+    inputs: Sequence[str],
+    outputs: Sequence[str],
+    *,
+    r: int = 50,
+    d: int = 50,
+    train: tuple[float, float] | None = None,
+    validate: tuple[float, float] | None = None,
+    w: int = 1000,
+    regularization: str | None = None,
+    calibration: Sequence[pd.DataFrame] = (),
+    segment_s: float = 60.0,
+) -> Transmissibility:
+    """Identify a transmissibility (paper 1, eqs. 12–19) on a record and store its healthy statistics.
+
+    Parameters
+    ----------
+    record : DataFrame
+        Healthy flight.
+    inputs, outputs : sequence of str
+        Pseudo-input and pseudo-output columns.
+    r, d : int
+        Lags ``-d .. r``.
+    train : (start, end) seconds, optional
+        Identification span; default the first half of the record.
+    validate : (start, end) seconds, optional
+        Healthy validation span (default: the rest of the record after ``train``).
+    w : int
+        Window of the monitoring statistic (trailing windowed norm, eq. 23).
+    regularization : None, "ridge" or "tc"
+    calibration : sequence of DataFrame
+        Further healthy flights (other trajectories): their statistics join the threshold basis, which is
+        what makes a false-alarm rate trustworthy (DESIGN.md, "Monte Carlo and false alarms").
+    segment_s : float
+        Segment length of the per-segment maxima saved for thresholds (:mod:`aerofdi.detection`).
+
+    Returns
+    -------
+    Transmissibility
+        With ``statistics["validation"]`` and ``statistics["monitoring"]`` (per-output segment maxima of
+        the trailing windowed norm on the validation span and the calibration flights).
+    """
+    dt = record_dt(record)
+    t = record_signals(record, ["t"], "t")[:, 0]
+    if train is None:
+        train = (t[0], t[0] + 0.5 * (t[-1] - t[0]))
+    train_mask = span_mask(t, train, "train")
+    validate_mask = t > t[train_mask][-1] if validate is None else span_mask(t, validate, "validate")
+    y_in = record_signals(record, inputs, "inputs")
+    y_out = record_signals(record, outputs, "outputs")
+    units = record.attrs.get("aerofdi", {}).get("units", {}) if isinstance(record.attrs, dict) else {}
+    model = Transmissibility(r=r, d=d, regularization=regularization)
+    model.fit(
+        y_in[train_mask],
+        y_out[train_mask],
+        input_names=list(inputs),
+        output_names=list(outputs),
+        input_units=[units.get(name) for name in inputs] if units else None,
+        output_units=[units.get(name) for name in outputs] if units else None,
+        dt=dt,
+        t0=float(t[train_mask][0]),
+        w=w,
+    )
+    maxima: dict[str, list[float]] = {name: [] for name in outputs}
+    hours = 0.0
+    sources = []
+    healthy = [(record, validate_mask, "validation span")]
+    healthy += [(flight, None, f"calibration flight {i + 1}") for i, flight in enumerate(calibration)]
+    for flight, mask, label in healthy:
+        if mask is not None and np.count_nonzero(mask) <= w + r + d:
+            continue
+        part = flight if mask is None else flight.loc[mask].reset_index(drop=True)
+        if mask is not None:
+            model.validate(
+                record_signals(part, inputs, "inputs"), record_signals(part, outputs, "outputs"), w=w
+            )
+        norms = _trailing_norms(model, part, w)
+        for index, name in enumerate(outputs):
+            values, _, part_hours = segment_maxima(norms[:, index], dt, segment_s)
+            maxima[name].extend(values.tolist())
+        hours += part_hours
+        sources.append(label)
+    model.statistics[_MONITORING] = {
+        "w": w,
+        "align": "trailing",
+        "dt": dt,
+        "segment_s": float(segment_s),
+        "maxima": maxima,
+        "healthy_hours": hours,
+        "sources": sources,
+    }
+    return model
+
+
+def thresholds_from_model(
+    model: Transmissibility, far_per_hour: float = 0.01, *, method: str = "gumbel"
+) -> dict[str, Threshold]:
+    """Per-output thresholds from the healthy statistics saved by :func:`fit_record`.
+
+    Raises
+    ------
+    ConfigurationError
+        The model carries no monitoring statistics (fit it with :func:`fit_record` or give a threshold).
+    """
+    basis = model.statistics.get(_MONITORING)
+    if not basis or not any(basis.get("maxima", {}).values()):
+        raise ConfigurationError(
+            "model: it carries no healthy monitoring statistics; fit it with 'aerofdi fit' on a flight with "
+            "a validation span (or pass --threshold)"
+        )
+    thresholds = {}
+    for name in model.output_names:
+        values = [np.array([value]) for value in basis["maxima"][name]]
+        segment = float(basis["segment_s"])
+        thresholds[name] = calibrate_threshold(
+            values, segment, far_per_hour, method=method, segment_s=segment
+        )
+    return thresholds
+
+
+@dataclass(frozen=True)
+class MonitorResult:
+    """A transmissibility monitor run over a record.
+
+    Attributes
+    ----------
+    t : ndarray (N,)
+    residual : ndarray (N, q)
+        One-step residual (paper 1 eq. 21), NaN where the window is incomplete.
+    norm : ndarray (N, q)
+        Trailing windowed norm per output (eq. 23 over samples k-w..k).
+    thresholds : dict
+        Output -> :class:`~aerofdi.detection.Threshold`.
+    alarms : list of dict
+        ``{"signal", "t_s"}`` for every alarm episode (its start).
+    """
+
+    t: np.ndarray
+    residual: np.ndarray
+    norm: np.ndarray
+    thresholds: dict[str, Threshold]
+    alarms: list[dict[str, Any]]
+    w: int
+
+    @property
+    def first_alarm_s(self) -> float | None:
+        """Time of the first alarm, None if none."""
+        return min((alarm["t_s"] for alarm in self.alarms), default=None)
+
+    def to_table(self, names: Sequence[str]) -> pd.DataFrame:
+        """``t``, ``e_<output>``, ``E_<output>`` and ``alarm_<output>`` columns."""
+        table = pd.DataFrame({"t": self.t})
+        for index, name in enumerate(names):
+            table[f"e_{name}"] = self.residual[:, index]
+            table[f"E_{name}"] = self.norm[:, index]
+            table[f"alarm_{name}"] = alarm_mask(self.norm[:, index], self.thresholds[name])
+        return table
+
+
+def monitor_record(
+    record: pd.DataFrame,
+    model: Transmissibility,
+    *,
+    w: int | None = None,
+    far_per_hour: float = 0.01,
+    threshold: float | None = None,
+    persistence: int = 1,
+) -> MonitorResult:
+    """Run a fitted transmissibility over a record: residual, trailing windowed norm, alarms.
+
+    The threshold is ``threshold`` if given, else set for ``far_per_hour`` from the healthy statistics
+    saved in the model (:func:`thresholds_from_model`, which needs the same ``w``).
+    """
+    basis = model.statistics.get(_MONITORING, {})
+    if w is None:
+        w = int(basis.get("w", 1000))
+    w = as_int("w", w, minimum=1)
+    dt = record_dt(record)
+    if model.dt is not None and abs(dt - float(model.dt)) > 1e-9 * dt:
+        raise TimeBaseError(f"record: its dt = {dt:g} s differs from the model's {model.dt:g} s")
+    if threshold is not None:
+        thresholds = {name: Threshold.given(threshold) for name in model.output_names}
+    else:
+        if basis and int(basis.get("w", w)) != w:
+            raise ConfigurationError(
+                f"w: the model's healthy statistics are for w = {basis['w']}, not {w}; pass --threshold"
+            )
+        thresholds = thresholds_from_model(model, far_per_hour)
+    t = record_signals(record, ["t"], "t")[:, 0]
+    y_in = record_signals(record, model.input_names, "model inputs")
+    y_out = record_signals(record, model.output_names, "model outputs")
+    residual = model.residual(y_in, y_out)
+    norm = windowed_norm(residual, w, align="trailing", per_column=True)
+    alarms = []
+    for index, name in enumerate(model.output_names):
+        mask = alarm_mask(norm[:, index], thresholds[name], persistence)
+        alarms.extend({"signal": name, "t_s": float(t[k])} for k in alarm_onsets(mask))
+    alarms.sort(key=lambda alarm: alarm["t_s"])
+    return MonitorResult(t=t, residual=residual, norm=norm, thresholds=thresholds, alarms=alarms, w=w)
