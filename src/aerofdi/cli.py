@@ -96,7 +96,7 @@ def _number(value: Any) -> str:
 def _console(stderr: bool = False) -> Any:
     from rich.console import Console
 
-    return Console(stderr=stderr)
+    return Console(stderr=stderr, soft_wrap=True)
 
 
 def _progress(console: Any) -> Any:
@@ -245,6 +245,9 @@ def fit_command(
     calibrate: list[Path] = typer.Option(
         [], "--calibrate", help="Further healthy flights for the threshold statistics (repeatable)."
     ),
+    segment: float = typer.Option(
+        60.0, "--segment", help="Segment length (s) of the healthy maxima behind thresholds."
+    ),
     output: Path = typer.Option(..., "-o", "--output", help="Model file to write (JSON)."),
 ) -> None:
     """Identify a transmissibility operator from healthy data (paper 1, eqs. 12-19) and save it."""
@@ -269,6 +272,7 @@ def fit_command(
                 w=window,
                 regularization=None if regularization in (None, "none") else regularization,
                 calibration=extra,
+                segment_s=segment,
             )
         model.save(output)
     except (AerofdiError, OSError) as exc:

@@ -744,8 +744,6 @@ class Transmissibility:
         statistics = content["statistics"]
         if not isinstance(statistics, dict):
             raise ValueError("statistics is not an object")
-        model.statistics = {
-            "training": statistics.get("training"),
-            "validation": statistics.get("validation"),
-        }
+        # training/validation always present; other healthy statistics (e.g. thresholds' basis) kept as saved
+        model.statistics = {"training": None, "validation": None, **statistics}
         return model
