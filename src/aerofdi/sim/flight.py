@@ -572,6 +572,16 @@ def simulate(
     return make_record(plan, clean, aircraft)
 
 
+def _worker_init() -> None:
+    """One thread per worker process: the processes already use every core (no oversubscription)."""
+    try:
+        import pyarrow
+
+        pyarrow.set_cpu_count(1)
+    except ImportError:  # pragma: no cover - pyarrow is a dependency
+        pass
+
+
 def _job(scenario: Scenario, output: str | None) -> pd.DataFrame | str:
     record = simulate(scenario)
     if output is None:
@@ -636,7 +646,9 @@ def simulate_many(
         results = [_job(sc, out) for sc, out in zip(loaded, outputs, strict=True)]
     else:
         with ProcessPoolExecutor(
-            max_workers=min(workers, len(loaded)), mp_context=get_context(mp_context)
+            max_workers=min(workers, len(loaded)),
+            mp_context=get_context(mp_context),
+            initializer=_worker_init,
         ) as pool:
             results = list(pool.map(_job, loaded, outputs))
     if output_dir is not None:
