@@ -70,8 +70,8 @@ def test_classify_error():
     assert classify_error(1.2**k)[1] == "grows"
 
 
-def test_demo_command_prints_the_table():
-    output = CliRunner().invoke(app, ["demo"], env={"COLUMNS": "160"})
+def test_examples_command_prints_the_table():
+    output = CliRunner().invoke(app, ["examples"], env={"COLUMNS": "160"})
     assert output.exit_code == 0, output.output
     for name, (_, behaviour) in EXPECTED.items():
         assert name in output.output

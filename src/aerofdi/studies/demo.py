@@ -84,6 +84,7 @@ def run_demo(
     """
     from aerofdi import __version__
     from aerofdi.report import Report
+    from aerofdi.studies.paper2_examples import add_examples_section
     from aerofdi.studies.seed1 import Seed1Settings, run_seed1
     from aerofdi.studies.seed2 import Seed2Settings, run_seed2
 
@@ -107,6 +108,7 @@ def run_demo(
         + ("This is the reduced (--quick) run." if quick else "This is the full run."),
     )
     seed1.add_to_report(report)
+    add_examples_section(report)
     seed2.add_to_report(report)
     report_path = report.write()
     summary = jsonable(

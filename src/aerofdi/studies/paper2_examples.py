@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -166,3 +167,31 @@ def run_paper2_examples(r: int = 50, l: int = 2, seed: int = 0) -> list[ExampleR
             )
         )
     return results
+
+
+def add_examples_section(report: Any, results: list[ExampleResult] | None = None) -> None:
+    """Paper 2 Figs. 4–7 (Examples 1–4): true and 2-delay reconstructed input along one window."""
+    from aerofdi.report import new_figure
+
+    results = results if results is not None else run_paper2_examples()
+    fig, axes = new_figure(10.0, 6.0, rows=2, cols=2, sharex=True)
+    for ax, result in zip(axes.ravel(), results, strict=True):
+        k = np.arange(result.u.size)
+        ax.plot(k, result.u, color="black", marker="o", ms=3, lw=1.0, label="actual input")
+        ax.plot(k, result.u_hat, color="tab:red", marker="x", ms=4, lw=1.0, ls="--", label="reconstructed")
+        ax.set_title(f"{result.name}: zero {result.zero:g} — error {result.behaviour}", fontsize=9)
+        ax.set_xlabel("k")
+        ax.grid(alpha=0.3)
+    axes[0, 0].legend(fontsize=8)
+    report.section(
+        "Paper 2, Examples 1–4: where the invariant zero lies decides the reconstruction error",
+        "A = [[0.6, -0.22, 0.096], [0.5, 0, 0], [0, 0.125, 0]], B = [4, 0, 0]^T (eq. 22) and four C's put "
+        "the zero at 0.5, 1, -1 and 3 (eqs. 23-26); none of the systems is l-delay input and state "
+        f"observable, so eq. (21) leaves the error along the zero's direction: it decays like z^k inside the "
+        f"unit circle, persists on it and grows outside. Window r = {results[0].r}, l = {results[0].l}.",
+    )
+    report.figure("paper2_examples", fig, "Paper 2 Figs. 4-7: actual and 2-delay reconstructed inputs.")
+    report.table(
+        ["example", "zero", "error k=0", "error middle", "error end", "ratio", "behaviour"],
+        [[r.name, r.zero, r.error_start, r.error_middle, r.error_end, r.ratio, r.behaviour] for r in results],
+    )
