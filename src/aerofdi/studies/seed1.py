@@ -52,7 +52,10 @@ from __future__ import annotations
 import tempfile
 import time
 from collections.abc import Callable, Sequence
+from concurrent.futures import ThreadPoolExecutor
+from concurrent.futures import TimeoutError as FutureTimeout
 from dataclasses import asdict, dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -139,8 +142,8 @@ class Seed1Settings:
     drift_slope: float = 0.05
     onset_s: float = 300.0
     drift_sensors: tuple[str, ...] = ("p", "q", "r")
-    calibration_flights: int = 40
-    heldout_flights: int = 20
+    calibration_flights: int = 32
+    heldout_flights: int = 16
     transfer_flights: int = 4
     far_per_hour: float = 0.01
     threshold_method: str = "gumbel"
@@ -335,19 +338,35 @@ def transfer_scenarios(settings: Seed1Settings, seeds: Sequence[int]) -> list[An
 
 
 def _fly(
-    scenarios: Sequence[Any], columns: Sequence[str], processes: int | None
+    scenarios: Sequence[Any],
+    columns: Sequence[str],
+    processes: int | None,
+    done: Callable[[int, int], None] | None = None,
 ) -> tuple[Any, list[dict[str, np.ndarray]]]:
     """Fly every scenario in parallel processes: the first record whole, the others' ``columns`` only.
 
-    The records go through temporary Parquet files so that memory stays flat for many flights.
+    The records go through temporary Parquet files (:func:`aerofdi.sim.simulate_many` with
+    ``output_dir``) so that memory stays flat for many flights; ``done(finished, total)`` is called while
+    they appear.
     """
     import pandas as pd
 
     from aerofdi.io import read_flight
     from aerofdi.sim import simulate_many
 
+    total = len(scenarios)
     with tempfile.TemporaryDirectory(prefix="aerofdi-seed1-") as folder:
-        paths = simulate_many(list(scenarios), processes=processes, output_dir=folder)
+        with ThreadPoolExecutor(max_workers=1) as runner:
+            job = runner.submit(simulate_many, list(scenarios), processes=processes, output_dir=folder)
+            while True:
+                try:
+                    paths = job.result(timeout=0.5)
+                    break
+                except FutureTimeout:
+                    if done is not None:
+                        done(len(list(Path(folder).glob("*.parquet"))), total)
+        if done is not None:
+            done(total, total)
         first = read_flight(paths[0])
         others = []
         for path in paths[1:]:
@@ -583,7 +602,11 @@ def run_seed1(settings: Seed1Settings | None = None, *, progress: Progress | Non
     transfer = transfer_scenarios(s, transfer_seeds)
     total = 1 + len(calibration) + len(transfer)
     _report(progress, f"seed1: flying {total} c172p flights of {s.duration_s:g} s", 0.02)
-    record, others = _fly([paper, *calibration, *transfer], s.inputs + s.outputs, s.processes)
+
+    def flown(finished: int, count: int) -> None:
+        _report(progress, f"seed1: flown {finished} of {count} flights", 0.02 + 0.78 * finished / count)
+
+    record, others = _fly([paper, *calibration, *transfer], s.inputs + s.outputs, s.processes, flown)
     _report(progress, "seed1: identifying the transmissibility", 0.80)
 
     dt = s.dt
