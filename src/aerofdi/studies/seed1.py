@@ -118,7 +118,7 @@ class Seed1Settings:
         Time span of Fig. 2 (paper: [280, 290] s).
     seed
         Seed of the paper flight; the Monte Carlo flights use seeds ``1 + seed * 100000 + i`` and the
-        jitter is drawn from ``numpy.random.default_rng(SeedSequence(seed, spawn_key=(i,)))``.
+        common jitter of flight seed ``f`` from ``numpy.random.default_rng(SeedSequence(f, spawn_key=(0,)))``.
     processes
         Worker processes for the flights (default: all cores).
     """
