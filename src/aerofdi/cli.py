@@ -110,17 +110,18 @@ def _print_demo(console: Any, outcome: Any) -> None:
         )
     console.print(table)
     reconstruction = summary["reconstruction"]
-    table = Table(title="Paper 2: Table 3 verdicts match the injected faults")
-    table.add_column("variant")
-    table.add_column("cases")
-    table.add_column("all correct")
-    for variant, correct in reconstruction["all_correct"].items():
-        count = sum(
-            1
+    table = Table(title="Paper 2: cases whose Table 3 verdicts match the injected faults")
+    table.add_column("variant (plant / Markov parameters / processing)")
+    table.add_column("correct")
+    for variant in reconstruction["all_correct"]:
+        runs = [
+            case
             for case in reconstruction["cases"]
             if "/".join((case["plant"], case["markov"], case["processing"])) == variant
-        )
-        table.add_row(variant, str(count), "[green]yes[/]" if correct else "[red]no[/]")
+        ]
+        right = sum(1 for case in runs if case["correct"])
+        colour = "green" if right == len(runs) else "yellow" if right else "red"
+        table.add_row(variant, f"[{colour}]{right}/{len(runs)}[/]")
     console.print(table)
     console.print(
         f"wrote [bold]{outcome.report}[/] ({len(outcome.figures)} figures) and "
