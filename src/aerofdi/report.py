@@ -46,6 +46,7 @@ figcaption{font-size:.9em;color:#4a5668;margin-top:.3em}
 pre{background:#f4f6f9;padding:.8em;overflow-x:auto;font-size:.85em}
 .note{background:#fff8e1;border-left:4px solid #e0a800;padding:.5em .8em}
 nav ul{columns:2}
+details{margin:1em 0}summary{cursor:pointer;color:#1f4f86;font-weight:600}
 """
 
 _STATUS_WORDS = {
@@ -164,10 +165,12 @@ class Report:
         cap = f"<caption>{html.escape(caption)}</caption>" if caption else ""
         self._parts.append(f"<table>{cap}<thead><tr>{head}</tr></thead><tbody>{body}</tbody></table>")
 
-    def settings(self, values: dict[str, Any]) -> None:
-        """The settings used, as pretty-printed JSON."""
+    def settings(self, values: dict[str, Any], summary: str = "Settings used (JSON)") -> None:
+        """The settings used, as pretty-printed JSON in a collapsible block."""
         text = json.dumps(values, indent=2, sort_keys=True, default=str)
-        self._parts.append(f"<pre>{html.escape(text)}</pre>")
+        self._parts.append(
+            f"<details><summary>{html.escape(summary)}</summary><pre>{html.escape(text)}</pre></details>"
+        )
 
     def html(self) -> str:
         """The whole document."""
