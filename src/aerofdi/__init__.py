@@ -17,7 +17,9 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from aerofdi import errors, faults
+from aerofdi.excitation_check import ExcitationReport, check_excitation
 from aerofdi.faults import Fault, apply_faults
+from aerofdi.kinematics import body_rates_from_euler, euler_angle_rates
 from aerofdi.laurent import laurent_coefficients
 from aerofdi.lti import (
     EraResult,
@@ -34,8 +36,11 @@ from aerofdi.lti import (
     relative_degree,
     zoh_discretize,
 )
+from aerofdi.multirate import Decimation
 from aerofdi.reconstruction import InputReconstructor
+from aerofdi.record_model import RecordModel
 from aerofdi.residuals import MonitorStep, OnlineMonitor, windowed_norm
+from aerofdi.selection import SegmentValidation, SelectionResult, default_candidates, select_model
 from aerofdi.transmissibility import Transmissibility
 
 try:
@@ -68,6 +73,18 @@ __all__ += [  # aerofdi.transmissibility, aerofdi.residuals, aerofdi.laurent
     "windowed_norm",
 ]
 __all__ += ["Fault", "apply_faults", "faults"]  # aerofdi.faults (NumPy only)
+__all__ += [  # issue 6: model selection, excitation check, multirate and kinematic pseudo-sensors
+    "Decimation",
+    "ExcitationReport",
+    "RecordModel",
+    "SegmentValidation",
+    "SelectionResult",
+    "body_rates_from_euler",
+    "check_excitation",
+    "default_candidates",
+    "euler_angle_rates",
+    "select_model",
+]
 
 # aerofdi.sim (JSBSim) and aerofdi.io (pandas) load on first use, so ``import aerofdi`` stays light.
 _LAZY = {

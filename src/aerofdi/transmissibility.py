@@ -213,6 +213,10 @@ class Transmissibility:
         ``{"training": ..., "validation": ...}`` residual statistics (see :meth:`validate`).
     input_names, output_names, input_units, output_units, dt, training_span
         Metadata recorded by :meth:`fit` and saved by :meth:`save`.
+    metadata : dict or None
+        Free JSON-ready information saved with the model and restored by :meth:`load` (e.g. how
+        :func:`aerofdi.select_model` chose the pseudo-inputs, lags and regularization, and its validation
+        figures). ``None`` (default) writes no ``metadata`` key, so files stay as before.
     """
 
     def __init__(
@@ -255,6 +259,7 @@ class Transmissibility:
         self.dt: float | None = None
         self.training_span: dict[str, Any] | None = None
         self.statistics: dict[str, Any] = {"training": None, "validation": None}
+        self.metadata: dict[str, Any] | None = None
 
     # -- basic properties ----------------------------------------------------------------------------
     @property
@@ -614,7 +619,7 @@ class Transmissibility:
         def finite_or_none(value: float | None) -> float | None:
             return None if value is None or not math.isfinite(value) else float(value)
 
-        return {
+        content = {
             "format": FORMAT_NAME,
             "format_version": FORMAT_VERSION,
             "aerofdi_version": __version__,
@@ -639,6 +644,9 @@ class Transmissibility:
             "hyperparameters": self.hyperparameters,
             "statistics": self.statistics,
         }
+        if self.metadata is not None:
+            content["metadata"] = self.metadata
+        return content
 
     def save(self, path: str | os.PathLike[str]) -> None:
         """Write the model as JSON, atomically (coefficients round-trip exactly).
@@ -746,4 +754,8 @@ class Transmissibility:
             raise ValueError("statistics is not an object")
         # training/validation always present; other healthy statistics (e.g. thresholds' basis) kept as saved
         model.statistics = {"training": None, "validation": None, **statistics}
+        metadata = content.get("metadata")  # optional: absent in files without it
+        if metadata is not None and not isinstance(metadata, dict):
+            raise ValueError("metadata is not an object")
+        model.metadata = metadata
         return model
