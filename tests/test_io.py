@@ -170,3 +170,14 @@ def test_linear_model_round_trip(tmp_path):
         read_linear_model(tmp_path / "none.npz")
     with pytest.raises(ModelFileError, match="LinearModel"):
         write_linear_model(tmp_path / "bad.npz", np.eye(2))
+
+
+def test_stated_units_must_be_aerofdis(tmp_path):
+
+    path = tmp_path / "user.csv"
+    path.write_text("t,p,q\n0,1,2\n0.01,1,2\n0.02,1,2\n")
+    (tmp_path / "user.csv.json").write_text(json.dumps({"units": {"t": "s", "p": "rad/s", "q": "deg/s"}}))
+    with pytest.raises(FlightFileError, match=r"units: .*p in rad/s \(expected deg/s\)"):
+        read_flight(path)
+    (tmp_path / "user.csv.json").write_text(json.dumps({"units": {"t": "s", "p": "deg/s", "q": "deg/sec"}}))
+    assert read_flight(path)["p"].iloc[0] == 1.0

@@ -258,8 +258,36 @@ def read_flight(path: str | os.PathLike[str], *, required: Sequence[str] = ()) -
             "samples": int(frame.shape[0]),
             "units": {c: column_units(c) for c in columns},
         }
+    _check_units(metadata, columns, source)
     frame.attrs[METADATA_KEY] = metadata
     return frame
+
+
+def _unit_key(unit: str) -> str:
+    return unit.strip().lower().replace(" ", "").replace("^", "").replace("sec", "s").replace("**", "")
+
+
+def _check_units(metadata: Mapping[str, Any], columns: Sequence[str], source: Path) -> None:
+    """Stated units must be aerofdi's (DESIGN.md "Conventions"): deg, deg/s, ft/s, ft, kt, s."""
+    from aerofdi.sim.columns import column_units
+
+    stated = metadata.get("units")
+    if stated is None:
+        return
+    if not isinstance(stated, Mapping):
+        raise FlightFileError(f"path: the 'units' metadata of {str(source)!r} is not a mapping")
+    wrong = []
+    for column in columns:
+        given, expected = stated.get(column), column_units(column)
+        if given is None or expected is None:
+            continue
+        if _unit_key(str(given)) != _unit_key(expected):
+            wrong.append(f"{column} in {given} (expected {expected})")
+    if wrong:
+        raise FlightFileError(
+            f"units: {str(source)!r} states units aerofdi does not use: {', '.join(wrong)}; convert the "
+            "columns (angles deg, rates deg/s, speeds ft/s, vt_kt kt, altitude ft) or fix the metadata"
+        )
 
 
 # --------------------------------------------------------------------------------------------------
