@@ -29,6 +29,7 @@ import numpy as np
 import pandas as pd
 
 from aerofdi._atomic import atomic_path, atomic_write_text
+from aerofdi._json import jsonable
 from aerofdi.errors import FlightFileError, ModelFileError, TimeBaseError
 
 __all__ = [
@@ -52,24 +53,8 @@ _CSV_READ_OPTIONS: dict[str, Any] = (
 )
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return [_jsonable(v) for v in value.tolist()]
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    if value is None or isinstance(value, bool | int | float | str):
-        return value
-    return str(value)
-
-
 def _metadata_json(metadata: Mapping[str, Any]) -> str:
-    return json.dumps(_jsonable(metadata), sort_keys=True, allow_nan=False)
+    return json.dumps(jsonable(metadata), sort_keys=True, allow_nan=False)
 
 
 def _kind(path: Path) -> str:

@@ -8,7 +8,6 @@ control-surface study (:mod:`aerofdi.studies.seed2`).
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from collections.abc import Callable
@@ -16,12 +15,11 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
 from aerofdi._atomic import atomic_write_text
+from aerofdi._json import jsonable
 from aerofdi.errors import FlightFileError
 
-__all__ = ["DemoOutcome", "jsonable", "run_demo"]
+__all__ = ["DemoOutcome", "run_demo"]
 
 Progress = Callable[[str, float], None]
 
@@ -35,21 +33,6 @@ class DemoOutcome:
     report: Path
     figures: list[Path]
     seconds: float
-
-
-def jsonable(value: Any) -> Any:
-    """``value`` with NumPy scalars/arrays as Python numbers/lists and NaN/inf as ``None`` (valid JSON)."""
-    if isinstance(value, dict):
-        return {str(key): jsonable(item) for key, item in value.items()}
-    if isinstance(value, list | tuple):
-        return [jsonable(item) for item in value]
-    if isinstance(value, np.ndarray):
-        return jsonable(value.tolist())
-    if isinstance(value, np.generic):
-        value = value.item()
-    if isinstance(value, float) and not math.isfinite(value):
-        return None
-    return value
 
 
 def _scaled(progress: Progress, start: float, span: float) -> Progress:
