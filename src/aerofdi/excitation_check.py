@@ -20,12 +20,13 @@ variance) and, given the lags, the conditioning of the normal equations of eq. (
     pseudo-input power, and how many separate peaks they form: a few bins in one peak is a
     single-frequency excitation;
 ``directions``
-    per frequency band (log-spaced up to the Nyquist frequency; bands holding less than
-    ``band_power_floor`` of the power are noise and skipped), the eigenvalues of the band-integrated
-    cross-spectral matrix :math:`\\sum_{f \\in b} S_{uu}(f)`, relative to the largest; eigenvalues above
-    ``direction_floor`` (default 1e-2: within 20 dB of the dominant direction) count as independent
-    excitation directions. ``independent_directions`` is the largest count over the bands. White sensor
-    noise at SNR 50 (std) lies near 4e-4 and does not count; at SNR 10 or below it would;
+    per frequency band (log-spaced up to the Nyquist frequency), the eigenvalues of the band-integrated
+    cross-spectral matrix :math:`\\sum_{f \\in b} S_{uu}(f)`; an eigenvalue counts as an independent
+    excitation direction when it is within ``direction_floor`` of the band's largest (default 1e-2,
+    20 dB) *and* within ``band_power_floor`` of the strongest direction of any band (default 1e-3,
+    30 dB), so that bands where only sensor noise is left do not count it as excitation.
+    ``independent_directions`` is the largest count over the bands. White sensor noise at SNR 50 (std)
+    has about 4e-4 of a channel's power and does not count; at SNR 10 or below it would;
 ``condition_number``
     of the equilibrated normal matrix for lags ``-d .. r`` (the quantity
     :class:`aerofdi.Transmissibility` warns about above 1e10).
@@ -312,9 +313,9 @@ def check_excitation(
     bands : int
         Log-spaced frequency bands for the direction count (from two bins up to the Nyquist frequency).
     direction_floor : float
-        Relative eigenvalue above which a direction counts (default 1e-2, 20 dB).
+        Eigenvalue relative to the band's largest above which a direction counts (default 1e-2, 20 dB).
     band_power_floor : float
-        Bands holding a smaller share of the power are skipped (noise).
+        ... and relative to the strongest direction of all bands (default 1e-3, 30 dB).
     warn : bool
         Issue each problem as an :class:`~aerofdi.errors.ExcitationWarning` (default).
 
@@ -406,19 +407,24 @@ def check_excitation(
 
     edges = np.geomspace(2 * resolution, rate / 2, bands + 1)
     total_power = float(combined.sum()) or 1.0
-    band_results = []
-    best = 0
+    per_band = []
     for low, high in itertools.pairwise(edges):
         inside = (freqs >= low) & (freqs < high) if high < rate / 2 else (freqs >= low)
         matrix = spectra[inside].sum(axis=0)
-        fraction = float(np.real(np.trace(matrix)) / total_power)
         values = np.sort(np.linalg.eigvalsh(matrix))[::-1] if inside.any() else np.zeros(m)
+        per_band.append((float(low), float(high), float(np.real(np.trace(matrix)) / total_power), values))
+    strongest_direction = max(float(values[0]) for *_, values in per_band) or 1.0
+    band_results = []
+    best = 0
+    for low, high, fraction, values in per_band:
         relative = values / values[0] if values[0] > 0 else np.zeros(m)
-        counted = int(np.count_nonzero(relative > direction_floor)) if fraction >= band_power_floor else 0
-        best = max(best, counted)
-        band_results.append(
-            BandDirections(float(low), float(high), fraction, tuple(float(v) for v in relative), counted)
+        counted = int(
+            np.count_nonzero(
+                (relative > direction_floor) & (values > band_power_floor * strongest_direction)
+            )
         )
+        best = max(best, counted)
+        band_results.append(BandDirections(low, high, fraction, tuple(float(v) for v in relative), counted))
     if m > 1 and best == 1:
         found.append(
             f"the {m} pseudo-inputs move together (one independent excitation direction in every band): "

@@ -25,9 +25,13 @@ Two cautions, both about which *sensor* is being checked:
   monitoring with kinematic pseudo-sensors needs one residual per gyro — which is also what isolates the
   faulty gyro, something paper 1's ``(p, q, beta) -> r`` residual cannot do.
 
-Derivatives are central differences (second order, noncausal by half a sample: the transmissibility is
-noncausal anyway); ``psi`` is unwrapped first, so headings wrapped to [0, 360) or (-180, 180] work.
-Rates in deg/s, angles in deg (DESIGN.md units).
+Derivatives are central differences by default (second order, the derivative at the sample itself);
+``method="forward"`` takes ``(x[k+1] - x[k]) / dt`` with the angles at the midpoint, which is what a
+simulator that advances the attitude with the rates of row ``k`` (JSBSim, see ``aerofdi.sim``'s timing
+convention) makes exact: on a c172p flight it reproduces JSBSim's gyros to ~1e-5 deg/s, where central
+differences are half a sample off (~0.05 deg/s in a 2-Hz multisine). Inside a noncausal transmissibility
+the half sample does not matter: the FIR absorbs it. ``psi`` is unwrapped first, so headings wrapped to
+[0, 360) or (-180, 180] work. Rates in deg/s, angles in deg (DESIGN.md units).
 
 Examples
 --------
@@ -47,15 +51,16 @@ from typing import Any
 import numpy as np
 
 from aerofdi._validate import as_float_array, as_positive_float
-from aerofdi.errors import InsufficientDataError, ShapeError, UnknownSignalError
+from aerofdi.errors import ConfigurationError, InsufficientDataError, ShapeError, UnknownSignalError
 
 __all__ = [
     "ATTITUDE_SIGNALS",
+    "DIFFERENCES",
     "KINEMATIC_SENSORS",
     "RATE_SENSORS",
     "body_rates_from_euler",
-    "central_difference",
     "derived_columns",
+    "difference",
     "euler_angle_rates",
 ]
 
@@ -66,6 +71,8 @@ ATTITUDE_SIGNALS = ("phi", "theta", "psi")
 #: Rates of signals whose absolute value the flight dynamics do not depend on (heading, altitude):
 #: derived name -> measured signal.
 RATE_SENSORS = {"psi_rate": "psi", "h_rate": "h"}
+#: Difference schemes of :func:`difference`.
+DIFFERENCES = ("central", "forward")
 
 
 def _signal(name: str, value: Any) -> np.ndarray:
@@ -75,14 +82,24 @@ def _signal(name: str, value: Any) -> np.ndarray:
     return array
 
 
-def central_difference(x: Any, dt: float) -> np.ndarray:
-    """Derivative of a uniformly sampled signal: ``(x[k+1] - x[k-1]) / (2 dt)``, one-sided at the ends.
+def _method(method: str) -> str:
+    if method not in DIFFERENCES:
+        raise ConfigurationError(f"method: expected one of {', '.join(DIFFERENCES)}, got {method!r}")
+    return method
+
+
+def difference(x: Any, dt: float, method: str = "central") -> np.ndarray:
+    """Derivative of a uniformly sampled signal.
+
+    ``"central"``: ``(x[k+1] - x[k-1]) / (2 dt)`` (one-sided at the ends); ``"forward"``:
+    ``(x[k+1] - x[k]) / dt``, the last sample repeating the one before.
 
     Parameters
     ----------
     x : array_like, shape (N,)
     dt : float
         Sample step (s), > 0.
+    method : {"central", "forward"}
 
     Returns
     -------
@@ -90,11 +107,25 @@ def central_difference(x: Any, dt: float) -> np.ndarray:
     """
     signal = _signal("x", x)
     step = as_positive_float("dt", dt)
-    return np.gradient(signal, step)
+    if _method(method) == "central":
+        return np.gradient(signal, step)
+    out = np.empty_like(signal)
+    out[:-1] = np.diff(signal) / step
+    out[-1] = out[-2]
+    return out
 
 
-def euler_angle_rates(phi: Any, theta: Any, psi: Any, dt: float) -> np.ndarray:
-    """Euler-angle rates ``(phi_dot, theta_dot, psi_dot)`` in deg/s by central differences.
+def _at_rate_instants(angle: np.ndarray, method: str) -> np.ndarray:
+    """The angle where :func:`difference` evaluates the derivative (the midpoint for ``forward``)."""
+    if method == "central":
+        return angle
+    out = angle.copy()
+    out[:-1] = 0.5 * (angle[:-1] + angle[1:])
+    return out
+
+
+def euler_angle_rates(phi: Any, theta: Any, psi: Any, dt: float, *, method: str = "central") -> np.ndarray:
+    """Euler-angle rates ``(phi_dot, theta_dot, psi_dot)`` in deg/s (:func:`difference`).
 
     ``psi`` is unwrapped (period 360 deg) before differencing.
 
@@ -103,17 +134,17 @@ def euler_angle_rates(phi: Any, theta: Any, psi: Any, dt: float) -> np.ndarray:
     ndarray, shape (N, 3)
     """
     angles = [_signal(name, value) for name, value in (("phi", phi), ("theta", theta), ("psi", psi))]
-    lengths = {a.shape[0] for a in angles}
-    if len(lengths) != 1:
+    if len({a.shape[0] for a in angles}) != 1:
         raise ShapeError(
             f"phi: phi, theta and psi must have the same length, got {[a.shape[0] for a in angles]}"
         )
-    step = as_positive_float("dt", dt)
     angles[2] = np.unwrap(angles[2], period=360.0)
-    return np.column_stack([np.gradient(a, step) for a in angles])
+    return np.column_stack([difference(a, dt, method) for a in angles])
 
 
-def body_rates_from_euler(phi: Any, theta: Any, psi: Any, dt: float) -> np.ndarray:
+def body_rates_from_euler(
+    phi: Any, theta: Any, psi: Any, dt: float, *, method: str = "central"
+) -> np.ndarray:
     """Body angular rates implied by the attitude history (the kinematic pseudo-sensors).
 
     Implements :math:`p = \\dot\\phi - \\dot\\psi\\sin\\theta`,
@@ -127,15 +158,17 @@ def body_rates_from_euler(phi: Any, theta: Any, psi: Any, dt: float) -> np.ndarr
         Euler angles in deg (``psi`` may be wrapped).
     dt : float
         Sample step (s).
+    method : {"central", "forward"}
+        Difference scheme (module notes).
 
     Returns
     -------
     ndarray, shape (N, 3)
         ``p_kin, q_kin, r_kin`` in deg/s.
     """
-    rates = np.radians(euler_angle_rates(phi, theta, psi, dt))
-    roll = np.radians(as_float_array("phi", phi, ndim=1))
-    pitch = np.radians(as_float_array("theta", theta, ndim=1))
+    rates = np.radians(euler_angle_rates(phi, theta, psi, dt, method=method))
+    roll = np.radians(_at_rate_instants(as_float_array("phi", phi, ndim=1), method))
+    pitch = np.radians(_at_rate_instants(as_float_array("theta", theta, ndim=1), method))
     phi_dot, theta_dot, psi_dot = rates.T
     p = phi_dot - psi_dot * np.sin(pitch)
     q = theta_dot * np.cos(roll) + psi_dot * np.cos(pitch) * np.sin(roll)
@@ -144,7 +177,7 @@ def body_rates_from_euler(phi: Any, theta: Any, psi: Any, dt: float) -> np.ndarr
 
 
 def derived_columns(
-    columns: Mapping[str, Any], names: Any, dt: float, *, suffix: str = ""
+    columns: Mapping[str, Any], names: Any, dt: float, *, suffix: str = "", method: str = "central"
 ) -> dict[str, np.ndarray]:
     """Compute derived pseudo-sensors from a record's columns.
 
@@ -159,6 +192,8 @@ def derived_columns(
         Sample step (s).
     suffix : str
         Read ``phi<suffix>`` etc. (``"_true"`` gives the noise-free derived signals of a simulated record).
+    method : {"central", "forward"}
+        Difference scheme (module notes).
 
     Returns
     -------
@@ -183,7 +218,7 @@ def derived_columns(
             ) from None
 
     if any(name in KINEMATIC_SENSORS for name in wanted):
-        rates = body_rates_from_euler(source("phi"), source("theta"), source("psi"), dt)
+        rates = body_rates_from_euler(source("phi"), source("theta"), source("psi"), dt, method=method)
         for index, name in enumerate(KINEMATIC_SENSORS):
             if name in wanted:
                 out[name] = rates[:, index]
@@ -196,5 +231,5 @@ def derived_columns(
         signal = source(RATE_SENSORS[name])
         if RATE_SENSORS[name] == "psi":
             signal = np.unwrap(signal, period=360.0)
-        out[name] = central_difference(signal, dt)
+        out[name] = difference(signal, dt, method)
     return out

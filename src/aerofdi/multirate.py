@@ -50,7 +50,9 @@ class Decimation:
     half_width : int, optional
         Filter half-width ``h`` in input samples (``2 h + 1`` taps); default ``16 * factor``.
     cutoff : float
-        Cutoff as a fraction of the decimated Nyquist frequency, in (0, 1]; default 0.8.
+        Cutoff (the half-amplitude point of :func:`scipy.signal.firwin`) as a fraction of the decimated
+        Nyquist frequency, in (0, 1]; default 0.8. The gain is within 0.5% of 1 up to about half the
+        decimated Nyquist frequency and below 1e-3 from about 1.2 times it (``h = 16 * factor``).
     """
 
     factor: int
