@@ -267,15 +267,62 @@ def _read_flight(path: Path) -> Any:
     return read_flight(path)
 
 
+def _select_inputs(
+    console: Any,
+    record: Any,
+    outputs: list[str],
+    lags: str | None,
+    train: tuple[float, float] | None,
+    regularization: str | None,
+) -> Any:
+    """``--inputs auto``: :func:`aerofdi.select_model` at the record rate on record columns (what
+    ``aerofdi monitor`` reads), detrend as ``fit_record``; prints the choice, validation and warnings."""
+    import warnings
+
+    from aerofdi.records import parse_lags
+    from aerofdi.selection import select_model
+
+    fixed_lags = None
+    if lags is not None:
+        d, r = parse_lags(lags)
+        fixed_lags = (-d, r)
+    with (
+        console.status("choosing pseudo-inputs, lags and regularization by validation"),
+        warnings.catch_warnings(),
+    ):
+        warnings.simplefilter("ignore")  # the same problems are in the result, printed below
+        selection = select_model(
+            record,
+            outputs,
+            train=train,
+            lags=fixed_lags,
+            factors=(1,),
+            regularization="auto" if regularization is None else regularization,
+            detrend=None,
+            warn=False,
+        )
+    console.print(selection.summary(), highlight=False, markup=False)
+    return selection
+
+
 @app.command("fit")
 def fit_command(
     flight: Path = typer.Argument(
         ..., help="Healthy flight record (*.parquet or *.csv with the DESIGN.md columns)."
     ),
-    inputs: str = typer.Option(..., "--inputs", help="Pseudo-inputs, comma-separated (e.g. p,q,beta)."),
+    inputs: str = typer.Option(
+        ...,
+        "--inputs",
+        help="Pseudo-inputs, comma-separated (e.g. p,q,beta), or 'auto': chosen with the lags and the "
+        "regularization by validation on held-back segments (aerofdi.select_model; full rate, record "
+        "columns).",
+    ),
     outputs: str = typer.Option(..., "--outputs", help="Pseudo-outputs, comma-separated (e.g. r)."),
-    lags: str = typer.Option(
-        "-50:50", "--lags", help="Lags -D:R of the noncausal FIR model (paper 1 eq. 12)."
+    lags: str | None = typer.Option(
+        None,
+        "--lags",
+        help="Lags -D:R of the noncausal FIR model (paper 1 eq. 12); default -50:50, chosen with "
+        "--inputs auto.",
     ),
     train: str | None = typer.Option(None, "--train", help="Training span T0:T1 in s (default: first half)."),
     validate: str | None = typer.Option(
@@ -296,10 +343,20 @@ def fit_command(
     from aerofdi.records import fit_record, parse_lags, parse_names, parse_span
 
     console = _console()
+    selection = None
     try:
         record = _read_flight(flight)
-        d, r = parse_lags(lags)
-        names_in, names_out = parse_names(inputs, "inputs"), parse_names(outputs, "outputs")
+        names_out = parse_names(outputs, "outputs")
+        train_span = parse_span(train, "train")
+        reg = None if regularization in (None, "none") else regularization
+        if inputs.strip().lower() == "auto":  # issue 6: choose by validation, then fit as below
+            selection = _select_inputs(console, record, names_out, lags, train_span, regularization)
+            names_in, reg = selection.choice["inputs"], selection.choice["regularization"]
+            d, r = selection.choice["d"], selection.choice["r"]
+            train_span = train_span or tuple(selection.choice["train_span_s"])
+        else:
+            d, r = parse_lags(lags or "-50:50")
+            names_in = parse_names(inputs, "inputs")
         extra = [_read_flight(path) for path in calibrate]
         with console.status(f"fitting ({', '.join(names_in)}) -> {', '.join(names_out)}, lags -{d}..{r}"):
             model = fit_record(
@@ -308,13 +365,15 @@ def fit_command(
                 names_out,
                 r=r,
                 d=d,
-                train=parse_span(train, "train"),
+                train=train_span,
                 validate=parse_span(validate, "validate"),
                 w=window,
-                regularization=None if regularization in (None, "none") else regularization,
+                regularization=reg,
                 calibration=extra,
                 segment_s=segment,
             )
+        if selection is not None:
+            model.metadata = {"selection": selection.to_dict()}  # the choice and its validation figures
         model.save(output)
     except (AerofdiError, OSError) as exc:
         raise _fail(exc) from None
