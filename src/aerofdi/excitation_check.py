@@ -419,9 +419,7 @@ def check_excitation(
     for low, high, fraction, values in per_band:
         relative = values / values[0] if values[0] > 0 else np.zeros(m)
         counted = int(
-            np.count_nonzero(
-                (relative > direction_floor) & (values > band_power_floor * strongest_direction)
-            )
+            np.count_nonzero((relative > direction_floor) & (values > band_power_floor * strongest_direction))
         )
         best = max(best, counted)
         band_results.append(BandDirections(low, high, fraction, tuple(float(v) for v in relative), counted))

@@ -27,12 +27,14 @@ from data, and records them:
    :class:`aerofdi.Decimation`) and span in ``spans_s`` (lags ``-d .. r`` with ``r = d = span / dt``) is
    fitted with :meth:`aerofdi.Transmissibility.fit` on the training segment and scored on the
    validation segments; models at different rates are compared on their residual in the band they
-   share (each residual low-passed to the band of the largest factor). A model with more coefficients
-   replaces a simpler one only if it scores better by ``tolerance``.
+   share (each residual low-passed to the band of the largest factor). Full rate and short spans come
+   first; a longer or decimated form replaces them only if it scores better by ``structure_tolerance``
+   (20% in MSE: held-back segments of the training flight share its excitation and cannot reveal a long
+   FIR over-fitting between the lines of a multisine).
 4. **Regularization** (unless given): the chosen structure with each of ``regularizations`` (empirical
    Bayes ``"tc"``/``"ridge"`` of :class:`aerofdi.Transmissibility`), and the TC-regularized
    long-memory FIR of ``+-long_memory_s`` at the largest factor; a regularized model must again win by
-   ``tolerance``.
+   ``structure_tolerance``.
 5. **Excitation check** (:func:`aerofdi.check_excitation`) of the training pseudo-inputs, before any fit
    on the candidates and again on the chosen inputs with the chosen lags; plain-word
    :class:`~aerofdi.errors.ExcitationWarning` when the training data cannot support the model.
@@ -683,8 +685,12 @@ def select_model(
         measured independently of the gyros, :mod:`aerofdi.kinematics`).
     max_inputs : int
     tolerance : float
-        Relative improvement of the geometric-mean validation MSE that an extra input or a more complex
-        structure must bring (default 3%).
+        Relative improvement of the geometric-mean validation MSE that an extra pseudo-input must bring
+        (default 3%).
+    structure_tolerance : float
+        The same for a longer span, a decimated form or regularization over the simpler one (default
+        20%): validation segments of one flight share its excitation and cannot see a long FIR
+        over-fitting between the lines of a multisine (``docs/transmissibility-models.md``).
     hold_ratio : float
         A segment where the residual exceeds this multiple of its noise-only level (or of the training
         residual) counts as *not holding* (default 3).
