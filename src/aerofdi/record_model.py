@@ -38,6 +38,7 @@ from typing import Any
 
 import numpy as np
 
+from aerofdi._columns import column, column_names, time_base
 from aerofdi._validate import as_positive_float
 from aerofdi.errors import (
     AerofdiError,
@@ -60,43 +61,9 @@ MODEL_KEY = "record_model"
 SELECTION_KEY = "selection"
 
 
-def column_names(record: Any, what: str) -> list[str]:
-    columns = getattr(record, "columns", None)
-    if columns is not None:
-        return [str(c) for c in columns]
-    if isinstance(record, Mapping):
-        return [str(k) for k in record]
-    raise InputValueError(
-        f"{what}: expected a flight record (pandas DataFrame or mapping of column -> array), "
-        f"got {type(record).__name__}"
-    )
-
-
-def _column(record: Any, name: str, what: str) -> np.ndarray:
-    try:
-        raw = record[name]
-    except (KeyError, IndexError):
-        raise UnknownSignalError(f"{what}: the record has no column {name!r}") from None
-    try:
-        values = np.asarray(raw, dtype=float)
-    except (TypeError, ValueError):
-        raise InputValueError(f"{what}: column {name!r} is not numeric") from None
-    if values.ndim != 1:
-        raise ShapeError(f"{what}: column {name!r} must be 1-D, got shape {values.shape}")
-    return values
-
-
 def record_time(record: Any, what: str) -> tuple[np.ndarray, float]:
-    t = _column(record, "t", what)
-    if t.size < 3 or not np.all(np.isfinite(t)):
-        raise TimeBaseError(f"{what}: column 't' needs at least 3 finite samples")
-    steps = np.diff(t)
-    dt = float(np.median(steps))
-    if dt <= 0 or np.max(np.abs(steps - dt)) > 1e-6 * max(dt, 1.0):
-        raise TimeBaseError(
-            f"{what}: 't' is not uniform and increasing (steps from {steps.min():.6g} to {steps.max():.6g} s)"
-        )
-    return t, dt
+    """``(t, dt)`` of a record (:func:`aerofdi._columns.time_base`)."""
+    return time_base(record, what)
 
 
 def record_info(record: Any, index: int) -> tuple[str, dict[str, Any]]:
@@ -125,14 +92,12 @@ class RecordColumns:
         self.measured: dict[str, np.ndarray] = {}
         self.true: dict[str, np.ndarray] = {}
         for name in plain:
-            values = _column(record, name, what)
+            values = column(record, name, what)
             if values.shape[0] != self.t.shape[0]:
                 raise ShapeError(f"{what}: column {name!r} has {values.shape[0]} rows, 't' has {self.t.size}")
-            if not np.all(np.isfinite(values)):
-                raise InputValueError(f"{what}: column {name!r} contains NaN or infinite values")
             self.measured[name] = values
             if f"{name}_true" in available:
-                self.true[name] = _column(record, f"{name}_true", what)
+                self.true[name] = column(record, f"{name}_true", what)
         if derived:
             self.measured.update(derived_columns(record, derived, self.dt))
             sources = {

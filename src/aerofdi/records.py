@@ -16,14 +16,13 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from aerofdi._columns import signals, time_base
 from aerofdi._validate import as_int, as_positive_float
 from aerofdi.detection import Threshold, alarm_mask, alarm_onsets, calibrate_threshold, segment_maxima
 from aerofdi.diagnosis import ENGINE_COMPONENTS, TableThreeResult, table3
 from aerofdi.errors import (
     ConfigurationError,
     InputValueError,
-    InsufficientDataError,
-    NonFiniteError,
     TimeBaseError,
     UnknownSignalError,
 )
@@ -99,7 +98,7 @@ def parse_lags(text: str) -> tuple[int, int]:
     return -low, high
 
 
-def record_signals(record: pd.DataFrame, names: Sequence[str], what: str = "signals") -> np.ndarray:
+def record_signals(record: Any, names: Sequence[str], what: str = "signals") -> np.ndarray:
     """The named columns as a finite ``(N, len(names))`` float array.
 
     Raises
@@ -109,36 +108,12 @@ def record_signals(record: pd.DataFrame, names: Sequence[str], what: str = "sign
     NonFiniteError
         NaN or infinity in a requested column.
     """
-    if not isinstance(record, pd.DataFrame):
-        raise InputValueError(f"record: expected a pandas DataFrame, got {type(record).__name__}")
-    missing = [name for name in names if name not in record.columns]
-    if missing:
-        available = ", ".join(str(c) for c in record.columns)
-        raise UnknownSignalError(
-            f"{what}: the record has no column {', '.join(missing)} (it has: {available})"
-        )
-    try:
-        values = record[list(names)].to_numpy(dtype=float)
-    except (TypeError, ValueError) as exc:
-        raise InputValueError(f"{what}: columns {', '.join(names)} are not numeric ({exc})") from None
-    if not np.all(np.isfinite(values)):
-        bad = [name for name, ok in zip(names, np.all(np.isfinite(values), axis=0), strict=True) if not ok]
-        raise NonFiniteError(f"{what}: column(s) {', '.join(bad)} contain NaN or infinite values")
-    return values
+    return signals(record, names, what)
 
 
-def record_dt(record: pd.DataFrame) -> float:
+def record_dt(record: Any) -> float:
     """The record's uniform sample step (s), checked against the ``t`` column."""
-    t = record_signals(record, ["t"], "t")[:, 0]
-    if t.size < 2:
-        raise InsufficientDataError(f"t: a record needs at least 2 samples, got {t.size}")
-    steps = np.diff(t)
-    dt = float(np.median(steps))
-    if dt <= 0 or np.max(np.abs(steps - dt)) > 1e-6 * max(dt, 1.0):
-        raise TimeBaseError(
-            f"t: not uniform and increasing (steps from {steps.min():.6g} to {steps.max():.6g} s)"
-        )
-    return dt
+    return time_base(record, "t")[1]
 
 
 def span_mask(t: np.ndarray, span: tuple[float, float] | None, what: str = "span") -> np.ndarray:
