@@ -410,17 +410,17 @@ def monitor_command(
     """Residual (paper 1 eq. 21), trailing windowed norm (eq. 23) and alarms of a flight."""
     from aerofdi.errors import AerofdiError
     from aerofdi.io import write_flight
+    from aerofdi.record_model import RecordModel
     from aerofdi.records import monitor_record
-    from aerofdi.transmissibility import Transmissibility
 
     try:
-        model = Transmissibility.load(model_path)
+        model = RecordModel.load(model_path)
         record = _read_flight(flight)
         result = monitor_record(
             record, model, w=window, far_per_hour=far, threshold=threshold, persistence=persistence
         )
         if output is not None:
-            table = result.to_table(model.output_names)
+            table = result.to_table(model.outputs)
             table.attrs["aerofdi"] = {
                 "monitor": {
                     "model": str(model_path),

@@ -36,6 +36,7 @@ __all__ = [
     "SURFACE_INPUTS",
     "DiagnosisReport",
     "MonitorResult",
+    "as_record_model",
     "diagnose_record",
     "fit_record",
     "monitor_record",
@@ -343,12 +344,20 @@ def diagnose_record(
 _MONITORING = "monitoring"
 
 
-def _trailing_norms(model: Transmissibility, record: pd.DataFrame, w: int) -> np.ndarray:
+def as_record_model(model: Any) -> Any:
+    """The :class:`~aerofdi.record_model.RecordModel` of a transmissibility (plain columns), or itself."""
+    from aerofdi.record_model import RecordModel
+
+    if isinstance(model, RecordModel):
+        return model
+    if isinstance(model, Transmissibility):
+        return RecordModel(model, model.input_names or [], model.output_names or [])
+    raise InputValueError(f"model: expected a Transmissibility or RecordModel, got {type(model).__name__}")
+
+
+def _trailing_norms(model: Transmissibility, record: Any, w: int) -> np.ndarray:
     """Per-output trailing windowed residual norm ``(N, q)`` (eq. 23 over samples k-w..k)."""
-    y_in = record_signals(record, model.input_names, "model inputs")
-    y_out = record_signals(record, model.output_names, "model outputs")
-    residual = model.residual(y_in, y_out)
-    return windowed_norm(residual, w, align="trailing", per_column=True)
+    return as_record_model(model).statistic(record, w)[1]
 
 
 def fit_record(
@@ -512,8 +521,8 @@ class MonitorResult:
 
 
 def monitor_record(
-    record: pd.DataFrame,
-    model: Transmissibility,
+    record: Any,
+    model: Any,
     *,
     w: int | None = None,
     far_per_hour: float = 0.01,
@@ -522,31 +531,29 @@ def monitor_record(
 ) -> MonitorResult:
     """Run a fitted transmissibility over a record: residual, trailing windowed norm, alarms.
 
-    The threshold is ``threshold`` if given, else set for ``far_per_hour`` from the healthy statistics
-    saved in the model (:func:`thresholds_from_model`, which needs the same ``w``).
+    ``model`` is a :class:`~aerofdi.transmissibility.Transmissibility` on record columns or a
+    :class:`~aerofdi.record_model.RecordModel` (derived pseudo-sensors, decimation): its residual and
+    times are at the model's rate. The threshold is ``threshold`` if given, else set for ``far_per_hour``
+    from the healthy statistics saved in the model (:func:`thresholds_from_model`, which needs the same ``w``).
     """
-    basis = model.statistics.get(_MONITORING, {})
+    pipeline = as_record_model(model)
+    fitted = pipeline.transmissibility
+    basis = fitted.statistics.get(_MONITORING, {})
     if w is None:
         w = int(basis.get("w", 1000))
     w = as_int("w", w, minimum=1)
-    dt = record_dt(record)
-    if model.dt is not None and abs(dt - float(model.dt)) > 1e-9 * dt:
-        raise TimeBaseError(f"record: its dt = {dt:g} s differs from the model's {model.dt:g} s")
     if threshold is not None:
-        thresholds = {name: Threshold.given(threshold) for name in model.output_names}
+        thresholds = {name: Threshold.given(threshold) for name in pipeline.outputs}
     else:
         if basis and int(basis.get("w", w)) != w:
             raise ConfigurationError(
                 f"w: the model's healthy statistics are for w = {basis['w']}, not {w}; pass --threshold"
             )
-        thresholds = thresholds_from_model(model, far_per_hour)
-    t = record_signals(record, ["t"], "t")[:, 0]
-    y_in = record_signals(record, model.input_names, "model inputs")
-    y_out = record_signals(record, model.output_names, "model outputs")
-    residual = model.residual(y_in, y_out)
+        thresholds = thresholds_from_model(fitted, far_per_hour)
+    t, residual = pipeline.residual(record)
     norm = windowed_norm(residual, w, align="trailing", per_column=True)
     alarms = []
-    for index, name in enumerate(model.output_names):
+    for index, name in enumerate(pipeline.outputs):
         mask = alarm_mask(norm[:, index], thresholds[name], persistence)
         alarms.extend({"signal": name, "t_s": float(t[k])} for k in alarm_onsets(mask))
     alarms.sort(key=lambda alarm: alarm["t_s"])
