@@ -534,7 +534,7 @@ def monitor_record(
     ``model`` is a :class:`~aerofdi.transmissibility.Transmissibility` on record columns or a
     :class:`~aerofdi.record_model.RecordModel` (derived pseudo-sensors, decimation): its residual and
     times are at the model's rate. The threshold is ``threshold`` if given, else set for ``far_per_hour``
-    from the healthy statistics saved in the model (:func:`thresholds_from_model`, which needs the same ``w``).
+    from the healthy statistics saved in the model (:func:`thresholds_from_model`; the same ``w``).
     """
     pipeline = as_record_model(model)
     fitted = pipeline.transmissibility
