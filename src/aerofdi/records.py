@@ -16,7 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from aerofdi._columns import signals, time_base
+from aerofdi._columns import column_names, signals, time_base
 from aerofdi._validate import as_int, as_positive_float
 from aerofdi.detection import Threshold, alarm_mask, alarm_onsets, calibrate_threshold, segment_maxima
 from aerofdi.diagnosis import ENGINE_COMPONENTS, TableThreeResult, table3
@@ -255,17 +255,32 @@ class DiagnosisReport:
 
 
 def _engine_sensor_in_command_units(
-    record: pd.DataFrame, command: np.ndarray, healthy: np.ndarray
+    record: Any, model: Any, command: np.ndarray, healthy: np.ndarray
 ) -> tuple[np.ndarray, str] | None:
-    sensor = next((name for name in _ENGINE_SENSORS if name in record.columns), None)
+    """The RPM (N1) reading in throttle units: by the model's static engine gain, else a healthy fit.
+
+    With the engine speed among the model's states (JSBSim's ``Rpm0``) the static map is the engine row of
+    the discrete model, ``rpm = rpm0 + B[rpm, thr] / (1 - A[rpm, rpm]) (thr - thr0)``; otherwise a straight
+    line fitted on the healthy span, which needs the throttle to move there.
+    """
+    sensor = next((name for name in _ENGINE_SENSORS if name in column_names(record)), None)
     if sensor is None:
         return None
     reading = record_signals(record, [sensor], "engine sensor")[:, 0]
-    x = reading[healthy]
-    if np.ptp(x) == 0 or np.ptp(command[healthy]) == 0:
-        # a constant throttle: the sensor maps to the command by its healthy mean
-        return command[healthy].mean() + (reading - x.mean()), sensor
-    slope, intercept = np.polyfit(x, command[healthy], 1)
+    states = list(getattr(model, "state_names", ()))
+    x0 = _trim_values(model, [sensor], "x0") if sensor in states else None
+    u0 = _trim_values(model, ["thr"], "u0")
+    if x0 is not None and u0 is not None:
+        i, j = states.index(sensor), list(model.input_names).index("thr")
+        gain = float(model.B[i, j] / (1.0 - model.A[i, i]))
+        if gain != 0.0:
+            return u0[0] + (reading - x0[0]) / gain, sensor
+    if np.ptp(command[healthy]) == 0 or np.ptp(reading[healthy]) == 0:
+        raise ConfigurationError(
+            f"model: cannot map the {sensor} sensor to throttle units: the model has no {sensor} state and "
+            "the throttle does not move in the healthy span"
+        )
+    slope, intercept = np.polyfit(reading[healthy], command[healthy], 1)
     return slope * reading + intercept, sensor
 
 
@@ -322,7 +337,7 @@ def diagnose_record(
         components = None
         if channel == "engine":
             mask = healthy_mask if healthy_mask is not None else np.ones(len(t), dtype=bool)
-            mapped = _engine_sensor_in_command_units(record, command, mask)
+            mapped = _engine_sensor_in_command_units(record, model, command, mask)
             if mapped is None:
                 continue
             sensor, components = mapped[0], ENGINE_COMPONENTS
