@@ -17,8 +17,10 @@ from __future__ import annotations
 from importlib.metadata import PackageNotFoundError, version
 
 from aerofdi import errors, faults
+from aerofdi.eiv import fit_bias_compensated, fit_instrumental
 from aerofdi.excitation_check import ExcitationReport, check_excitation
 from aerofdi.faults import Fault, apply_faults
+from aerofdi.isolation import IsolationResult, ResidualBank, ResidualSpec, isolate
 from aerofdi.kinematics import body_rates_from_euler, euler_angle_rates
 from aerofdi.laurent import laurent_coefficients
 from aerofdi.lti import (
@@ -41,6 +43,16 @@ from aerofdi.reconstruction import InputReconstructor
 from aerofdi.record_model import RecordModel
 from aerofdi.residuals import MonitorStep, OnlineMonitor, windowed_norm
 from aerofdi.selection import SegmentValidation, SelectionResult, default_candidates, select_model
+from aerofdi.sequential import (
+    ARWhitener,
+    MatchedFilterBank,
+    SequentialDetector,
+    calibrate_thresholds,
+    cusum,
+    cusum_arl,
+    glr,
+    remove_running_mean,
+)
 from aerofdi.transmissibility import Transmissibility
 
 try:
@@ -84,6 +96,23 @@ __all__ += [  # issue 6: model selection, excitation check, multirate and kinema
     "default_candidates",
     "euler_angle_rates",
     "select_model",
+]
+
+__all__ += [  # issue 7: isolation bank, sequential tests, errors-in-variables fits
+    "ARWhitener",
+    "IsolationResult",
+    "MatchedFilterBank",
+    "ResidualBank",
+    "ResidualSpec",
+    "SequentialDetector",
+    "calibrate_thresholds",
+    "cusum",
+    "cusum_arl",
+    "fit_bias_compensated",
+    "fit_instrumental",
+    "glr",
+    "isolate",
+    "remove_running_mean",
 ]
 
 # aerofdi.sim (JSBSim) and aerofdi.io (pandas) load on first use, so ``import aerofdi`` stays light.
