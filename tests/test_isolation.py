@@ -7,7 +7,7 @@ import pytest
 
 import aerofdi as af
 from aerofdi.errors import ConfigurationError, UnknownSignalError
-from aerofdi.isolation import DEFAULT_BANK, UNDETERMINED
+from aerofdi.isolation import AIR_ANGLE_FIR, DEFAULT_BANK, UNDETERMINED, VELOCITY_AXES
 from aerofdi.kinematics import body_rates_from_euler
 
 DT = 0.01
@@ -15,48 +15,52 @@ DT = 0.01
 
 def test_default_bank_signatures_and_isolable_groups() -> None:
     bank = af.ResidualBank(DEFAULT_BANK)
-    assert bank.names == ["p", "q", "r", "beta", "alpha"]
-    for index, gyro in enumerate(("p", "q", "r")):
-        assert bank.signature_of(gyro) == {index}  # one residual per gyro
-    for angle in ("phi", "theta", "psi"):
-        assert bank.signature_of(angle) == {0, 1, 2, 3, 4}  # the kinematic pseudo-sensors read all three
+    assert bank.names == ["p", "q", "r", "u_dot", "v_dot", "w_dot"]
+    # gyros: their kinematic residual, and the force equations' rotation terms (q u - p v ...)
+    assert bank.signature_of("p") == {0, 4, 5}
+    assert bank.signature_of("q") == {1, 3, 5}
+    assert bank.signature_of("r") == {2, 3, 4}
+    assert bank.signature_of("psi") == {0, 1, 2}  # heading: only through the Euler-angle rates
+    assert bank.signature_of("theta") == {0, 1, 2, 3, 4, 5}  # pitch: kinematics and gravity on every axis
+    assert bank.signature_of("ay") == {4}
     groups = bank.isolable_groups()
     assert groups["p"] == ("p",)
-    assert groups["q"] == ("q",)
-    assert groups["r"] == ("r",)
-    assert groups["vt_kt"] == ("vt_kt",)  # the only sensor in exactly the beta and alpha residuals
-    assert set(groups["beta"]) == {"beta", "ay"}  # nothing but the beta residual reads either
-    assert set(groups["alpha"]) == {"alpha", "az", "ax", "h"}
-    assert set(groups["phi"]) == {"phi", "theta", "psi"}
+    assert groups["ax"] == ("ax",)
+    assert set(groups["beta"]) == {"vt_kt", "alpha", "beta"}  # the air data enter every force equation
     matrix = bank.signature_matrix()
-    assert matrix.shape == (5, len(bank.sensors))
-    assert matrix[:, bank.sensors.index("phi")].all()
+    assert matrix.shape == (6, len(bank.sensors))
+    assert matrix[:, bank.sensors.index("theta")].all()
 
 
 def test_decision_logic_on_synthetic_statistics() -> None:
-    bank = af.ResidualBank(DEFAULT_BANK)
-    statistics = np.zeros((1000, 5))
-    statistics[300:, 1] = 2.0  # q's residual crosses first ...
-    statistics[450:, 3] = 2.0  # ... beta's 1.5 s later
-    limits = [1.0] * 5
+    bank = af.ResidualBank(AIR_ANGLE_FIR)  # beta (index 0) and alpha (1): beta and ay only in beta's
+    statistics = np.zeros((1000, 2))
+    statistics[300:, 0] = 2.0  # beta's residual crosses first ...
+    statistics[450:, 1] = 2.0  # ... alpha's 1.5 s later
+    limits = [1.0, 1.0]
     first = af.isolate(statistics, limits, bank, dt=DT, hold_s=1.0)
-    assert (first.alarm_index, first.sensor, first.fired) == (300, "q", ("q",))
+    assert (first.alarm_index, first.fired) == (300, ("beta",))
+    assert first.sensor == UNDETERMINED
+    assert set(first.candidates) == {"beta", "ay"}
+    assert af.isolate(statistics, limits, bank, dt=DT, hold_s=1.0, among=["beta", "alpha"]).sensor == "beta"
     both = af.isolate(statistics, limits, bank, dt=DT, hold_s=2.0)
-    assert both.fired == ("q", "beta")
-    assert both.sensor == UNDETERMINED
-    assert both.candidates == ()
-    statistics[300:, :] = 2.0  # every residual: an attitude sensor, which of the three is unknown
-    every = af.isolate(statistics, limits, bank, dt=DT)
-    assert every.sensor == UNDETERMINED
-    assert set(every.candidates) == {"phi", "theta", "psi"}
-    assert af.isolate(statistics, limits, bank, dt=DT, among=["p", "phi"]).sensor == "phi"
+    assert both.fired == ("beta", "alpha")
+    assert set(both.candidates) == {"phi", "theta", "psi", "vt_kt"}  # the sensors both residuals read
     lower = af.isolate(np.where(statistics > 0, 0.8, 0.0), limits, bank, dt=DT)
     assert lower.alarm_index is None
     assert lower.sensor is None
-    statistics[:] = 0.0
-    statistics[500:, 3] = 2.0
-    assert af.isolate(statistics, limits, bank, dt=DT).candidates == ("beta", "ay")
     assert af.isolate(statistics, limits, bank, dt=DT, start=600).alarm_index == 600
+
+
+def test_learned_patterns_override_the_structural_signature() -> None:
+    bank = af.ResidualBank(DEFAULT_BANK)
+    assert bank.decide({0}) == UNDETERMINED  # structurally nothing has the signature {p} alone
+    bank.patterns = {"p": {frozenset({0}): 30}, "phi": {frozenset({0, 4}): 27, frozenset({0}): 3}}
+    assert bank.decide({0, 4}) == "phi"
+    assert bank.candidates({0}) == ("p", "phi")  # phi also fired the roll residual alone (10 %)
+    bank.min_share = 0.2
+    assert bank.decide({0}) == "p"
+    assert bank.decide({0, 1, 2, 3, 4, 5}) == "theta"  # a sensor without patterns: structural
 
 
 def _known_system(seed: int, n: int = 30_000) -> dict[str, np.ndarray]:
@@ -200,3 +204,60 @@ def test_short_simulated_flight_isolates_gyro_drifts() -> None:
         )
         assert result.sensor == sensor, (sensor, result)
         assert (result.alarm_index - onset) * DT < 6.0
+
+
+@pytest.fixture(scope="module")
+def calm_flight() -> dict[str, np.ndarray]:
+    """A noise-free 120-s JSBSim c172p flight on paper 1's sinusoids."""
+    from dataclasses import replace
+
+    from aerofdi.sim import MEASURED, load_scenario, simulate
+
+    base = load_scenario("seed1-healthy")
+    record = simulate(replace(base, run=replace(base.run, duration_s=120.0, seed=3)))
+    return {name: record[f"{name}_true"].to_numpy(float) for name in MEASURED} | {
+        "t": record["t"].to_numpy(float)
+    }
+
+
+def test_force_equations_hold_on_jsbsim_and_see_an_attitude_error(calm_flight) -> None:
+    specs = [af.ResidualSpec(axis, VELOCITY_AXES[axis], d=25, kind="velocity") for axis in "uvw"]
+    bank = af.ResidualBank(specs).fit([calm_flight])
+    e = bank.residuals(calm_flight)[2500:]
+    assert np.nanmax(np.nanstd(e, axis=0)) < 0.05  # ft/s^2, against accelerations of ~3 ft/s^2
+    faulty = dict(calm_flight)
+    faulty["phi"] = calm_flight["phi"] + np.where(calm_flight["t"] >= 60.0, 0.5, 0.0)
+    shift = np.nanmean(bank.residuals(faulty)[7000:11000, 1]) - np.nanmean(e[3500:8500, 1])
+    theta = np.radians(np.mean(calm_flight["theta"][7000:11000]))
+    phi = np.radians(np.mean(calm_flight["phi"][7000:11000]))
+    expected = -32.174 * np.cos(theta) * np.cos(phi) * np.radians(0.5)  # -d(g cos(theta) sin(phi))
+    assert shift == pytest.approx(expected, rel=0.1)
+
+
+def test_learned_patterns_separate_a_gyro_from_an_attitude_fault(calm_flight) -> None:
+    from aerofdi.faults import Fault
+
+    rng = np.random.default_rng(0)
+    noisy = {
+        k: (v + 0.002 * np.std(v) * rng.standard_normal(v.size) if k != "t" else v)
+        for k, v in calm_flight.items()
+    }
+    specs = [
+        af.ResidualSpec("p", ("p_kin",), d=25, kind="kinematic"),
+        af.ResidualSpec("v", VELOCITY_AXES["v"], kind="velocity"),
+    ]
+    bank = af.ResidualBank(specs).fit([noisy])
+    residuals = bank.residuals(noisy)
+    residuals[:2500] = np.nan
+    detector = af.SequentialDetector.fit([residuals], order=40, windows=(50, 100, 200))
+    state = af.monitor_state(bank, detector, noisy, start=2500)
+    limits = 1.5 * np.nanmax(state.statistic, axis=0)
+    references = {
+        "p": [lambda onset: Fault("bias", onset_s=onset, params={"value": 0.2})],
+        "phi": [lambda onset: Fault("drift", onset_s=onset, params={"slope": 0.1})],
+    }
+    patterns = af.learn_patterns(bank, detector, limits, [state], references, dt=DT, onsets=[5000, 8000])
+    assert patterns["p"] == {frozenset({0}): 2}
+    assert patterns["phi"] == {frozenset({0, 1}): 2}  # the roll rate and the side-force equation
+    assert bank.decide({0}, among=["p", "phi"]) == "p"
+    assert bank.decide({0, 1}, among=["p", "phi"]) == "phi"

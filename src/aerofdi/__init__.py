@@ -20,7 +20,16 @@ from aerofdi import errors, faults
 from aerofdi.eiv import fit_bias_compensated, fit_instrumental
 from aerofdi.excitation_check import ExcitationReport, check_excitation
 from aerofdi.faults import Fault, apply_faults
-from aerofdi.isolation import IsolationResult, ResidualBank, ResidualSpec, isolate
+from aerofdi.isolation import (
+    BankState,
+    IsolationResult,
+    ResidualBank,
+    ResidualSpec,
+    fault_statistic,
+    isolate,
+    learn_patterns,
+    monitor_state,
+)
 from aerofdi.kinematics import body_rates_from_euler, euler_angle_rates
 from aerofdi.laurent import laurent_coefficients
 from aerofdi.lti import (
@@ -100,6 +109,7 @@ __all__ += [  # issue 6: model selection, excitation check, multirate and kinema
 
 __all__ += [  # issue 7: isolation bank, sequential tests, errors-in-variables fits
     "ARWhitener",
+    "BankState",
     "IsolationResult",
     "MatchedFilterBank",
     "ResidualBank",
@@ -108,10 +118,13 @@ __all__ += [  # issue 7: isolation bank, sequential tests, errors-in-variables f
     "calibrate_thresholds",
     "cusum",
     "cusum_arl",
+    "fault_statistic",
     "fit_bias_compensated",
     "fit_instrumental",
     "glr",
     "isolate",
+    "learn_patterns",
+    "monitor_state",
     "remove_running_mean",
 ]
 

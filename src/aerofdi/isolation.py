@@ -10,25 +10,33 @@ whose support holds it (Gertler, *Fault Detection and Diagnosis in Engineering S
 "structured residuals"): a fault on sensor ``j`` can only fire residuals of its signature. Two sensors
 with the same signature cannot be told apart by the bank (:meth:`ResidualBank.isolable_groups`).
 
-The default bank (:data:`DEFAULT_BANK`) predicts each monitored sensor from sensors *outside* the
-monitored set, so that a fault on one of them moves one residual only:
+The default bank (:data:`DEFAULT_BANK`) holds six residuals, all exact relations (nothing identified):
 
-* ``p``, ``q``, ``r`` from their kinematic pseudo-sensors ``p_kin q_kin r_kin`` (Euler-angle rates of
-  :mod:`aerofdi.kinematics`). That transmissibility is known exactly — the identity — so it is not
-  identified: the residual is the low-passed difference (``kind="kinematic"``). It holds whatever drives
-  the aircraft (surfaces, gusts), in turbulence too, and carries no model error; least squares would
-  instead return the noise-shrunk operator of the errors-in-variables problem (:mod:`aerofdi.eiv`);
-* ``beta`` from the kinematic rates, ``ay``, ``phi``, ``theta`` and ``vt_kt`` (the side-force equation)
-  and ``alpha`` from the kinematic rates, ``az``, ``ax``, ``phi``, ``theta``, ``vt_kt`` and ``h_rate`` (the
-  normal-force equation and the flight path), both identified FIR transmissibilities: air-relative
-  angles, whose gust component no inertial sensor sees, so these residuals degrade in turbulence, and
-  their model error grows in large manoeuvres (``docs/isolation.md``).
+* ``p``, ``q``, ``r``: each gyro against its kinematic pseudo-sensor ``p_kin q_kin r_kin`` (Euler-angle
+  rates of :mod:`aerofdi.kinematics`, ``kind="kinematic"``). The transmissibility is the identity, so it
+  is not identified — least squares would return the noise-shrunk operator of the errors-in-variables
+  problem (:mod:`aerofdi.eiv`) — and the residual is the low-passed difference. It holds whatever drives
+  the aircraft, in turbulence too;
+* ``u_dot``, ``v_dot``, ``w_dot``: the body-axis force equations (``kind="velocity"``), which tie the air
+  data (``vt_kt alpha beta``), the accelerometers, the gyros and — through gravity — the attitude. They
+  hold in calm air only (gusts move the air-relative velocity), and they are what separates an attitude
+  fault from a gyro fault: a roll-angle error enters ``v_dot`` through ``g cos(theta) sin(phi)``.
+
+:data:`AIR_ANGLE_FIR` gives identified FIR residuals for ``beta`` and ``alpha`` (paper 1's kind of
+model); they are not in the default bank because their model error grows in large manoeuvres
+(``docs/isolation.md``).
 
 Decision logic (:func:`isolate`): the first sample at which any residual's statistic exceeds its
 threshold is the alarm; the residuals whose statistic exceeds ``level`` times its threshold within
-``hold_s`` seconds of it form the **fired set** :math:`F`. The decision names sensor ``j`` if ``j`` is the
-only candidate sensor whose signature equals :math:`F`, and says ``"undetermined"`` otherwise (no
-signature matches, or several sensors share it).
+``hold_s`` seconds of it form the **fired set** :math:`F`. A sensor *explains* :math:`F` when :math:`F` is
+one of its **learned patterns** (:func:`learn_patterns`: reference faults injected on training flights,
+a pattern counting when it occurred in at least ``min_share`` of them) or, for a sensor without learned
+patterns, when :math:`F` equals its structural signature. The decision names the sensor if exactly one
+hypothesis explains :math:`F`, and says ``"undetermined"`` otherwise. A structural signature says which
+residuals a fault *can* move; the learned patterns say which it *does* move above the thresholds — a
+roll-attitude fault reaches the pitch and yaw residuals only through products with small rates, and in
+turbulence the force equations no longer see it, so it fires the roll residual alone, exactly like a
+roll-gyro fault: the decision then says so.
 
 Examples
 --------
@@ -65,12 +73,18 @@ from aerofdi.kinematics import ATTITUDE_SIGNALS, KINEMATIC_SENSORS, RATE_SENSORS
 from aerofdi.transmissibility import Transmissibility
 
 __all__ = [
+    "AIR_ANGLE_FIR",
     "DEFAULT_BANK",
     "UNDETERMINED",
+    "VELOCITY_AXES",
+    "BankState",
     "IsolationResult",
     "ResidualBank",
     "ResidualSpec",
+    "fault_statistic",
     "isolate",
+    "learn_patterns",
+    "monitor_state",
     "sources_of",
 ]
 
@@ -90,7 +104,15 @@ def sources_of(name: str) -> tuple[str, ...]:
     return (name,)
 
 
-_KINDS = ("fir", "kinematic")
+_KINDS = ("fir", "kinematic", "velocity")
+#: Body-axis velocity kinematics (``kind="velocity"``): per axis, the sensors its force equation reads.
+VELOCITY_AXES: dict[str, tuple[str, ...]] = {
+    "u": ("vt_kt", "alpha", "beta", "ax", "theta", "q", "r"),
+    "v": ("vt_kt", "alpha", "beta", "ay", "theta", "phi", "p", "r"),
+    "w": ("vt_kt", "alpha", "beta", "az", "theta", "phi", "p", "q"),
+}
+_GRAVITY_FPS2 = 32.174
+_KT_TO_FPS = 1852.0 / 3600.0 / 0.3048
 
 
 @dataclass(frozen=True)
@@ -105,15 +127,22 @@ class ResidualSpec:
         Record columns or derived pseudo-sensors (``p_kin q_kin r_kin psi_rate h_rate``).
     r, d : int
         Causal and noncausal lags (the residual at ``k`` needs samples up to ``k + d``).
-    kind : {"fir", "kinematic"}
+    kind : {"fir", "kinematic", "velocity"}
         ``"fir"``: a noncausal FIR transmissibility identified by least squares (paper 1, eqs. 12-21).
         ``"kinematic"``: the transmissibility is known exactly — the identity from the gyro's kinematic
         pseudo-sensor (``p`` from ``p_kin``, :mod:`aerofdi.kinematics`) — so nothing is identified and
         the residual is :math:`e = F(q)(y_o - y_i)` with :math:`F` a fixed zero-phase low-pass
         (windowed sinc of ``2 d + 1`` taps, unit DC gain, ``cutoff_hz``) that removes the
         differentiated attitude noise above the band where the aircraft moves.
+        ``"velocity"``: the body-axis force equation of axis ``output`` (``"u"``, ``"v"`` or ``"w"``),
+        exact for any forces, e.g. :math:`\\dot v = a_y + g\\cos\\theta\\sin\\phi + p w - r u` with
+        :math:`(u, v, w) = V(\\cos\\alpha\\cos\\beta, \\sin\\beta, \\sin\\alpha\\cos\\beta)` from the air
+        data, the specific forces ``ax ay az`` and the gyros (Stevens, Lewis & Johnson, eq. 1.7-18):
+        :math:`e = F(q)(\\dot v - \\ldots)` in ft/s^2, ``inputs`` must be :data:`VELOCITY_AXES` of the
+        axis. It holds in calm air only: in turbulence the air-relative velocity changes with the gusts.
+        Its name is ``"<axis>_dot"``.
     cutoff_hz : float
-        Cutoff of :math:`F` for ``kind="kinematic"``.
+        Cutoff of :math:`F` for ``kind="kinematic"`` and ``"velocity"``.
     """
 
     output: str
@@ -126,6 +155,21 @@ class ResidualSpec:
     def __post_init__(self) -> None:
         if not isinstance(self.output, str) or not self.output:
             raise ConfigurationError(f"output: expected a signal name, got {self.output!r}")
+        if self.kind == "velocity":
+            if self.output not in VELOCITY_AXES:
+                raise ConfigurationError(
+                    f"output: a velocity residual names its axis ('u', 'v' or 'w'), got {self.output!r}"
+                )
+            if tuple(self.inputs) != VELOCITY_AXES[self.output]:
+                raise ConfigurationError(
+                    f"inputs: the {self.output} force equation reads {VELOCITY_AXES[self.output]}, "
+                    f"got {tuple(self.inputs)}"
+                )
+            object.__setattr__(self, "inputs", tuple(self.inputs))
+            object.__setattr__(self, "d", as_int("d", self.d, minimum=0))
+            object.__setattr__(self, "r", self.d)
+            object.__setattr__(self, "cutoff_hz", as_positive_float("cutoff_hz", self.cutoff_hz))
+            return
         if self.output in _DERIVED:
             raise ConfigurationError(
                 f"output: {self.output!r} is derived; a residual checks a measured sensor"
@@ -153,14 +197,25 @@ class ResidualSpec:
             object.__setattr__(self, "r", as_int("r", self.r, minimum=0))
 
     @property
+    def name(self) -> str:
+        """The residual's name: its pseudo-output (``"<axis>_dot"`` for a velocity residual)."""
+        return f"{self.output}_dot" if self.kind == "velocity" else self.output
+
+    @property
+    def reads(self) -> tuple[str, ...]:
+        """Record columns and derived pseudo-sensors the residual needs."""
+        return self.inputs if self.kind == "velocity" else (*self.inputs, self.output)
+
+    @property
     def support(self) -> frozenset[str]:
         """The measured sensors this residual reads."""
-        return frozenset((self.output, *(s for name in self.inputs for s in sources_of(name))))
+        return frozenset(s for name in self.reads for s in sources_of(name))
 
     @property
     def latency(self) -> int:
         """Samples after ``k`` needed for the residual at ``k``: ``d`` (+1 for a forward difference)."""
-        return self.d + (1 if any(name in _DERIVED for name in self.inputs) else 0)
+        derived = self.kind == "velocity" or any(name in _DERIVED for name in self.inputs)
+        return self.d + (1 if derived else 0)
 
     def prefilter(self, dt: float) -> np.ndarray:
         """The taps of :math:`F` (``kind="kinematic"``): ``2 d + 1`` taps, unit DC gain."""
@@ -173,12 +228,19 @@ class ResidualSpec:
         return scipy.signal.firwin(taps, self.cutoff_hz, fs=2.0 * nyquist)
 
 
-#: The default bank (module notes): p, q, r from the attitude kinematics (exact, not identified);
-#: beta and alpha from the force equations (identified FIR, lags -25..300 and -25..50 at 100 Hz).
+#: The default bank (module notes): p, q, r from the attitude kinematics and the three body-axis force
+#: equations, all exact (nothing identified); prefilters of 51 taps (d = 25) at 100 Hz.
 DEFAULT_BANK: tuple[ResidualSpec, ...] = (
     ResidualSpec("p", ("p_kin",), d=25, kind="kinematic"),
     ResidualSpec("q", ("q_kin",), d=25, kind="kinematic"),
     ResidualSpec("r", ("r_kin",), d=25, kind="kinematic"),
+    ResidualSpec("u", VELOCITY_AXES["u"], d=25, kind="velocity"),
+    ResidualSpec("v", VELOCITY_AXES["v"], d=25, kind="velocity"),
+    ResidualSpec("w", VELOCITY_AXES["w"], d=25, kind="velocity"),
+)
+#: Air-angle residuals from the force equations identified as FIR transmissibilities (not in the default
+#: bank: their model error grows in large manoeuvres, see docs/isolation.md).
+AIR_ANGLE_FIR: tuple[ResidualSpec, ...] = (
     ResidualSpec("beta", (*KINEMATIC_SENSORS, "ay", "phi", "theta", "vt_kt"), r=300, d=25),
     ResidualSpec("alpha", (*KINEMATIC_SENSORS, "az", "ax", "phi", "theta", "vt_kt", "h_rate"), r=50, d=25),
 )
@@ -205,6 +267,53 @@ def _record_dt(record: Any) -> tuple[np.ndarray, float]:
     return t, dt
 
 
+def _velocity_residual(spec: ResidualSpec, columns: Mapping[str, np.ndarray], dt: float) -> np.ndarray:
+    """:math:`F(q)` of the force-equation defect of one body axis (``kind="velocity"``), ft/s^2.
+
+    The velocity derivative is the forward difference ``(x[k+1] - x[k]) / dt`` (JSBSim's timing: row
+    ``k``'s rates and forces move the state from ``k`` to ``k+1``), so the velocities and angles in the
+    equation are taken at the midpoint and the gyros and specific forces at row ``k``.
+    """
+    n = columns[spec.inputs[0]].shape[0]
+    out = np.full(n, np.nan)
+    taps = spec.prefilter(dt)
+    if n < taps.size + 2:
+        return out
+    radians = np.pi / 180.0
+    speed = columns["vt_kt"] * _KT_TO_FPS
+    alpha = columns["alpha"] * radians
+    beta = columns["beta"] * radians
+    velocity = {
+        "u": speed * np.cos(alpha) * np.cos(beta),
+        "v": speed * np.sin(beta),
+        "w": speed * np.sin(alpha) * np.cos(beta),
+    }
+
+    def midpoint(x: np.ndarray) -> np.ndarray:
+        return 0.5 * (x[:-1] + x[1:])
+
+    u, v, w = (midpoint(velocity[axis]) for axis in "uvw")
+    theta = midpoint(columns["theta"] * radians)
+    g = _GRAVITY_FPS2
+    axis = spec.output
+    derivative = np.diff(velocity[axis]) / dt
+    if axis == "u":
+        q, r = (columns[name][:-1] * radians for name in ("q", "r"))
+        defect = derivative - (columns["ax"][:-1] - g * np.sin(theta) + r * v - q * w)
+    else:
+        phi = midpoint(columns["phi"] * radians)
+        p = columns["p"][:-1] * radians
+        if axis == "v":
+            r = columns["r"][:-1] * radians
+            defect = derivative - (columns["ay"][:-1] + g * np.cos(theta) * np.sin(phi) + p * w - r * u)
+        else:
+            q = columns["q"][:-1] * radians
+            defect = derivative - (columns["az"][:-1] + g * np.cos(theta) * np.cos(phi) + q * u - p * v)
+    d = spec.d
+    out[d : n - 1 - d] = np.convolve(defect, taps, mode="valid")
+    return out
+
+
 class ResidualBank:
     """A bank of structured transmissibility residuals over a record's sensors.
 
@@ -220,6 +329,10 @@ class ResidualBank:
 
     Attributes
     ----------
+    patterns : dict
+        Learned fault patterns (:func:`learn_patterns`): sensor -> {fired set: count}. When a sensor has
+        learned patterns, a fired set names it if it occurred in at least ``min_share`` of that sensor's
+        reference faults; otherwise its structural signature must equal the fired set.
     models : list of Transmissibility or None
         After :meth:`fit`, one per residual (``models[i]`` predicts ``specs[i].output``; ``None`` for a
         kinematic residual, which has nothing to identify).
@@ -240,27 +353,30 @@ class ResidualBank:
         for spec in specs:
             if not isinstance(spec, ResidualSpec):
                 raise ConfigurationError(f"specs: expected ResidualSpec objects, got {type(spec).__name__}")
-        outputs = [spec.output for spec in specs]
+        outputs = [spec.name for spec in specs]
         if len(set(outputs)) != len(outputs):
             raise ConfigurationError(f"specs: two residuals predict the same sensor ({outputs})")
         self.specs = specs
         self.detrend = detrend
         self.regularization = regularization
+        self.patterns: dict[str, dict[frozenset[int], int]] = {}
+        self.min_share = 0.05
         self.models: list[Transmissibility | None] = []
         self.dt: float | None = None
 
     # -- structure -----------------------------------------------------------------------------------
     @property
     def names(self) -> list[str]:
-        """Residual names (their pseudo-outputs)."""
-        return [spec.output for spec in self.specs]
+        """Residual names (their pseudo-outputs; ``"<axis>_dot"`` for velocity residuals)."""
+        return [spec.name for spec in self.specs]
 
     @property
     def sensors(self) -> list[str]:
         """Every measured sensor some residual reads, in first-use order."""
         seen: list[str] = []
         for spec in self.specs:
-            for sensor in (spec.output, *(s for n in spec.inputs for s in sources_of(n))):
+            names = spec.reads if spec.kind == "velocity" else (spec.output, *spec.inputs)
+            for sensor in (s for n in names for s in sources_of(n)):
                 if sensor not in seen:
                     seen.append(sensor)
         return seen
@@ -270,7 +386,7 @@ class ResidualBank:
         """Record columns and derived pseudo-sensors the bank reads."""
         seen: list[str] = []
         for spec in self.specs:
-            for name in (*spec.inputs, spec.output):
+            for name in spec.reads:
                 if name not in seen:
                     seen.append(name)
         return seen
@@ -304,13 +420,24 @@ class ResidualBank:
         }
 
     def candidates(self, fired: Any, among: Sequence[str] | None = None) -> tuple[str, ...]:
-        """Sensors whose signature equals the fired set (``among``: the fault hypotheses, default all)."""
+        """Sensors that explain the fired set (``among``: the fault hypotheses, default all).
+
+        A sensor explains it when the set is one of its learned patterns (:attr:`patterns`, share at least
+        :attr:`min_share`) or, without learned patterns, when it equals its structural signature.
+        """
         indices = self._fired_indices(fired)
         pool = self.sensors if among is None else [str(s) for s in among]
         unknown = [s for s in pool if s not in self.sensors]
         if unknown:
             raise UnknownSignalError(f"among: {unknown} are read by no residual of the bank")
-        return tuple(sensor for sensor in pool if self.signature_of(sensor) == indices)
+
+        def explains(sensor: str) -> bool:
+            learned = self.patterns.get(sensor)
+            if learned:
+                return learned.get(indices, 0) >= self.min_share * sum(learned.values())
+            return self.signature_of(sensor) == indices
+
+        return tuple(sensor for sensor in pool if explains(sensor))
 
     def decide(self, fired: Any, among: Sequence[str] | None = None) -> str:
         """The faulty sensor named by a fired set, or :data:`UNDETERMINED`."""
@@ -379,7 +506,7 @@ class ResidualBank:
         self.dt = dt
         models: list[Transmissibility | None] = []
         for spec in self.specs:
-            if spec.kind == "kinematic":
+            if spec.kind != "fir":
                 models.append(None)
                 continue
             u = np.vstack([np.column_stack([b[name] for name in spec.inputs]) for b in blocks])
@@ -420,6 +547,9 @@ class ResidualBank:
         index = as_int("index", index, 0, len(self.specs) - 1)
         spec = self.specs[index]
         part = slice(None) if rows is None else rows
+        if spec.kind == "velocity":
+            columns = {name: np.asarray(signals[name], dtype=float)[part] for name in spec.inputs}
+            return _velocity_residual(spec, columns, float(self.dt))  # type: ignore[arg-type]
         y = np.asarray(signals[spec.output], dtype=float)[part]
         if spec.kind == "kinematic":
             taps = spec.prefilter(float(self.dt))  # type: ignore[arg-type]
@@ -436,7 +566,7 @@ class ResidualBank:
         groups = self.isolable_groups()
         return [
             {
-                "residual": spec.output,
+                "residual": spec.name,
                 "inputs": list(spec.inputs),
                 "support": sorted(spec.support),
                 "kind": spec.kind,
@@ -445,6 +575,179 @@ class ResidualBank:
             }
             for i, spec in enumerate(self.specs)
         ]
+
+
+@dataclass
+class BankState:
+    """A healthy record under a bank and its detector: what a fault evaluation adds to.
+
+    Attributes
+    ----------
+    record : mapping
+        The measured columns (and ``t``).
+    signals : dict
+        The bank's columns of the record (:meth:`ResidualBank.signals`).
+    residuals : ndarray, shape (N, residuals)
+        NaN before ``start`` and where a window is incomplete.
+    correlations : list of ndarray
+        Per residual, the signed matched-filter outputs (:meth:`aerofdi.SequentialDetector.correlations`).
+    statistic : ndarray, shape (N, residuals)
+        Per residual, the detector's statistic.
+    """
+
+    record: Mapping[str, np.ndarray]
+    signals: dict[str, np.ndarray]
+    residuals: np.ndarray
+    correlations: list[np.ndarray]
+    statistic: np.ndarray
+
+
+def monitor_state(bank: ResidualBank, detector: Any, record: Any, *, start: int = 0) -> BankState:
+    """Residuals, matched-filter outputs and statistics of a healthy record (``start``: first sample used)."""
+    signals = bank.signals(record)
+    residuals = bank.residuals(record, signals=signals)
+    residuals[: as_int("start", start, minimum=0)] = np.nan
+    correlations = [detector.correlations(residuals[:, c], c) for c in range(residuals.shape[1])]
+    with np.errstate(invalid="ignore"):
+        statistic = np.column_stack([np.fmax.reduce(np.abs(c), axis=1) for c in correlations])
+    columns = {name: np.asarray(record[name], dtype=float) for name in ("t", *bank.sensors)}
+    return BankState(columns, signals, residuals, correlations, statistic)
+
+
+def fault_statistic(
+    bank: ResidualBank,
+    detector: Any,
+    state: BankState,
+    sensor: str,
+    apply: Any,
+    onset: int,
+    end: int,
+) -> tuple[int, np.ndarray]:
+    """Statistics of the record of ``state`` with a fault on ``sensor`` from sample ``onset`` on.
+
+    Only the residuals whose support holds ``sensor`` change, and only from the onset on (minus their
+    noncausal lead): they are recomputed on a window around it, and since the detector is linear up to
+    its final absolute value, the fault's part of each correlation is the zero-state response of the
+    residual change (:meth:`aerofdi.SequentialDetector.response`).
+
+    Parameters
+    ----------
+    bank, detector, state
+        The fitted bank, its :class:`aerofdi.SequentialDetector` and a healthy :class:`BankState`.
+    sensor : str
+        The faulty sensor.
+    apply : callable
+        ``apply(t, x) -> y``: the faulty reading of the slice ``x`` (times ``t``), from sample 1 of the
+        slice on (the slice starts one sample before ``onset``).
+    onset, end : int
+        First faulty sample; end of the evaluated window (exclusive).
+
+    Returns
+    -------
+    first : int
+        First sample of the window (before any residual sample the fault can reach).
+    statistic : ndarray, shape (end - first, residuals)
+    """
+    t = state.record["t"]
+    n = t.shape[0]
+    first = onset - bank.latency - 2
+    max_d = max(spec.d for spec in bank.specs)
+    max_r = max(spec.r for spec in bank.specs)
+    end = min(end, n - max_d - 2)
+    statistic = state.statistic[first:end].copy()
+    reached = sorted(bank.signature_of(sensor)) if sensor in bank.sensors else []
+    if not reached:
+        return first, statistic
+    lo = max(0, first - max_r - 2)
+    hi = min(n, end + max_d + 2)
+    window = {name: values[lo:hi] for name, values in state.record.items()}
+    a = onset - 1 - lo
+    column = window[sensor].copy()
+    column[a:] = apply(t[lo + a : hi], column[a:])
+    window[sensor] = column
+    signals = bank.signals(window)
+    for c in reached:
+        faulty = bank.residual(c, signals)[first - lo : end - lo]
+        delta = faulty - state.residuals[first:end, c]
+        delta = np.where(np.isfinite(delta), delta, 0.0)
+        combined = state.correlations[c][first:end] + detector.response(delta, c)
+        with np.errstate(invalid="ignore"):
+            statistic[:, c] = np.fmax.reduce(np.abs(combined), axis=1)
+    return first, statistic
+
+
+def learn_patterns(
+    bank: ResidualBank,
+    detector: Any,
+    thresholds: Sequence[float | Threshold],
+    states: Sequence[BankState],
+    references: Mapping[str, Sequence[Any]],
+    *,
+    dt: float,
+    onsets: Sequence[int],
+    horizon_s: float = 30.0,
+    hold_s: float = 1.0,
+    level: float = 1.0,
+) -> dict[str, dict[frozenset[int], int]]:
+    """Learn which residuals each sensor's faults actually fire (the effective signature).
+
+    A structural signature says which residuals a fault *can* move; whether it moves them above their
+    thresholds depends on the residuals' sensitivities (e.g. a roll-attitude fault reaches the pitch and
+    yaw kinematic residuals only through products with small rates). Reference faults are injected on
+    healthy training records and the fired set of each detected one is counted (:func:`isolate`).
+
+    Parameters
+    ----------
+    bank, detector, thresholds
+        The monitor (thresholds one per residual).
+    states : sequence of BankState
+        Healthy training records (:func:`monitor_state`), not the flights the monitor is judged on.
+    references : mapping
+        Sensor -> sequence of :class:`aerofdi.faults.Fault`-like objects with an ``apply(t, x)`` method
+        and a settable onset, given as callables ``make(onset_s) -> fault``.
+    dt : float
+        Sample step (s).
+    onsets : sequence of int
+        Onset samples used on every record.
+    horizon_s, hold_s, level
+        As :func:`isolate` (faults not detected within ``horizon_s`` are not counted).
+
+    Returns
+    -------
+    dict
+        Sensor -> {fired set (residual indices): count}; also stored in ``bank.patterns``.
+    """
+    step = as_positive_float("dt", dt)
+    horizon = round(as_positive_float("horizon_s", horizon_s) / step)
+    patterns: dict[str, dict[frozenset[int], int]] = {}
+    for sensor, makers in references.items():
+        if sensor not in bank.sensors:
+            raise UnknownSignalError(f"references: {sensor!r} is read by no residual of the bank")
+        counts: dict[frozenset[int], int] = {}
+        for state in states:
+            t = state.record["t"]
+            for onset in onsets:
+                for make in makers:
+                    fault = make(float(t[onset]))
+                    first, statistic = fault_statistic(
+                        bank, detector, state, sensor, fault.apply, onset, onset + horizon
+                    )
+                    result = isolate(
+                        statistic,
+                        thresholds,
+                        bank,
+                        dt=step,
+                        hold_s=hold_s,
+                        level=level,
+                        start=onset - bank.latency - first,
+                    )
+                    if result.alarm_index is None:
+                        continue
+                    fired = frozenset(bank.names.index(name) for name in result.fired)
+                    counts[fired] = counts.get(fired, 0) + 1
+        patterns[sensor] = counts
+    bank.patterns = patterns
+    return patterns
 
 
 @dataclass(frozen=True)
