@@ -1,0 +1,301 @@
+"""The two monitors of the detection benchmark: paper 1 as published, aerofdi's bank with sequential tests.
+
+Each method is fitted once, gives a statistic on a healthy flight (for the threshold and the false
+alarms) and evaluates a fault case on a flight cheaply: a sensor fault changes the residuals only from
+its onset on and only those whose support holds the faulty sensor, so only those are recomputed, on a
+window around the onset, and — for aerofdi's linear chain — only the fault's own response passes through
+the whitener and the matched filters (:meth:`aerofdi.SequentialDetector.response`).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from aerofdi.detection import Threshold, alarm_onsets, calibrate_threshold
+from aerofdi.isolation import (
+    DEFAULT_BANK,
+    BankState,
+    ResidualBank,
+    fault_statistic,
+    isolate,
+    learn_patterns,
+    monitor_state,
+)
+from aerofdi.residuals import windowed_norm
+from aerofdi.sequential import SequentialDetector
+from aerofdi.transmissibility import Transmissibility
+
+__all__ = ["AerofdiMethod", "Outcome", "Paper1Method", "Paper1State", "block_maxima"]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    """One fault run: detection delay (``None``: not detected within the horizon) and the decision."""
+
+    delay_s: float | None
+    sensor: str | None
+
+
+def block_maxima(statistic: np.ndarray, block: int) -> np.ndarray:
+    """Maxima over consecutive blocks of ``block`` samples (NaN-aware), per column."""
+    values = statistic if statistic.ndim == 2 else statistic[:, None]
+    count = values.shape[0] // block
+    shaped = values[: count * block].reshape(count, block, values.shape[1])
+    with np.errstate(invalid="ignore"):
+        out = np.fmax.reduce(shaped, axis=1)
+    return out if statistic.ndim == 2 else out[:, 0]
+
+
+def episodes(mask: np.ndarray) -> int:
+    """Alarm episodes (rising edges) of a boolean mask."""
+    return int(alarm_onsets(mask).size)
+
+
+@dataclass(frozen=True)
+class Paper1State:
+    """Paper 1's residual and trailing E(k) on a healthy flight."""
+
+    e: np.ndarray
+    statistic: np.ndarray
+
+
+class Paper1Method:
+    """Paper 1, Section V: ``(p, q, beta) -> r``, r = d = 50, trailing E(k) with w = 1000, one threshold.
+
+    Identified by least squares on samples 2500-20000 of paper 1's flight (noisy, as the paper); the
+    residual of eq. (21) enters the trailing windowed norm of eq. (23) from sample 2500 on; the alarm for
+    sample ``k`` is known at ``t_k + d dt`` (the noncausal part). No isolation.
+    """
+
+    name = "paper1"
+    inputs = ("p", "q", "beta")
+    output = "r"
+
+    def __init__(
+        self,
+        r: int = 50,
+        d: int = 50,
+        w: int = 1000,
+        train: tuple[int, int] = (2500, 20000),
+        monitor_from: int = 2500,
+    ) -> None:
+        self.r, self.d, self.w = r, d, w
+        self.train = train
+        self.monitor_from = monitor_from
+        self.model: Transmissibility | None = None
+
+    @property
+    def support(self) -> tuple[str, ...]:
+        return (*self.inputs, self.output)
+
+    @property
+    def latency(self) -> int:
+        return self.d
+
+    def fit(self, measured: dict[str, np.ndarray], dt: float) -> Paper1Method:
+        first, last = self.train
+        u = np.column_stack([measured[n][first : last + 1] for n in self.inputs])
+        y = measured[self.output][first : last + 1, None]
+        self.model = Transmissibility(self.r, self.d).fit(
+            u, y, input_names=list(self.inputs), output_names=[self.output], dt=dt
+        )
+        return self
+
+    def _residual(self, measured: dict[str, np.ndarray], rows: slice = slice(None)) -> np.ndarray:
+        assert self.model is not None
+        u = np.column_stack([measured[n][rows] for n in self.inputs])
+        return self.model.residual(u, measured[self.output][rows, None])[:, 0]
+
+    def healthy(self, measured: dict[str, np.ndarray]) -> Paper1State:
+        e = self._residual(measured)
+        e[: self.monitor_from] = np.nan
+        return Paper1State(e, windowed_norm(e, self.w, align="trailing"))
+
+    @staticmethod
+    def calibrate(
+        maxima: Sequence[np.ndarray], block_s: float, duration_s: float, far: float, method: str
+    ) -> Threshold:
+        return calibrate_threshold(list(maxima), block_s, far, method=method, segment_s=duration_s)
+
+    def false_alarms(self, state: Paper1State, threshold: Threshold) -> int:
+        with np.errstate(invalid="ignore"):
+            return episodes(state.statistic > threshold.value)
+
+    def evaluate(
+        self,
+        measured: dict[str, np.ndarray],
+        state: Paper1State,
+        case: Any,
+        onset_s: float,
+        threshold: Threshold,
+        dt: float,
+        horizon: int,
+    ) -> Outcome:
+        t = measured["t"]
+        onset = int(np.searchsorted(t, onset_s - 1e-9))
+        first = onset - self.latency  # the first sample whose alarm is known at or after the onset
+        end = min(t.size - self.d - 1, onset + horizon - self.latency + 1)
+        if case.sensor in self.support:
+            lo = first - self.w - self.r - 2
+            hi = end + self.d + 1
+            faulty = {n: measured[n][lo:hi] for n in self.support}
+            a = onset - 1 - lo
+            faulty[case.sensor] = faulty[case.sensor].copy()
+            faulty[case.sensor][a:] = case.apply(t[lo + a : hi], faulty[case.sensor][a:], onset_s)
+            e = self._residual(faulty)
+            statistic = windowed_norm(e, self.w, align="trailing")[first - lo : end - lo]
+        else:
+            statistic = state.statistic[first:end]
+        with np.errstate(invalid="ignore"):
+            hits = np.flatnonzero(statistic > threshold.value)
+        if hits.size == 0:
+            return Outcome(None, None)
+        return Outcome(float(t[first + int(hits[0])] + self.latency * dt - onset_s), None)
+
+
+class AerofdiMethod:
+    """aerofdi's monitor: the structured bank of :data:`aerofdi.isolation.DEFAULT_BANK` (exact kinematic
+    and force-equation residuals), running-mean removal, AR(``order``) prewhitening and step/ramp matched
+    filters per residual, one Gumbel threshold per residual (the false-alarm rate split over the
+    residuals), fault patterns learned from reference faults on the training flights, and the isolation
+    decision of :func:`aerofdi.isolate`. Whiteners and patterns are per threshold group (e.g. calm air
+    and turbulence).
+    """
+
+    name = "aerofdi"
+
+    def __init__(
+        self,
+        *,
+        order: int = 150,
+        windows: Sequence[int] = (50, 75, 100, 150, 200, 300, 400, 600, 800, 1200),
+        mean_window: int = 3000,
+        monitor_from: int = 2500,
+        hold_s: float = 2.0,
+        level: float = 1.0,
+    ) -> None:
+        self.bank = ResidualBank(DEFAULT_BANK)
+        self.detectors: dict[int, SequentialDetector] = {}
+        self.patterns: dict[int, dict[str, dict[frozenset[int], int]]] = {}
+        self.order = order
+        self.windows = tuple(windows)
+        self.mean_window = mean_window
+        self.monitor_from = monitor_from
+        self.hold_s = hold_s
+        self.level = level
+        self.detector: SequentialDetector | None = None
+
+    @property
+    def latency(self) -> int:
+        return self.bank.latency
+
+    def fit(self, training: dict[int, Sequence[dict[str, np.ndarray]]]) -> AerofdiMethod:
+        """Fit the bank on every training flight and one detector (whiteners) per threshold group.
+
+        ``training`` maps a group to its training flights: the whiteners of a group learn the residual
+        spectra of its conditions (in turbulence the force-equation residuals are gust-driven).
+        """
+        flights = [measured for group in training.values() for measured in group]
+        dt = float(np.median(np.diff(flights[0]["t"])))
+        self.bank.fit(flights, skip_s=self.monitor_from * dt)
+        for group, measured_flights in training.items():
+            residuals = []
+            for measured in measured_flights:
+                e = self.bank.residuals(measured)
+                e[: self.monitor_from] = np.nan
+                residuals.append(e)
+            self.detectors[group] = SequentialDetector.fit(
+                residuals,
+                order=self.order,
+                windows=self.windows,
+                mean_window=self.mean_window,
+                names=self.bank.names,
+            )
+        self.use(next(iter(training)))
+        return self
+
+    def use(self, group: int) -> AerofdiMethod:
+        """Select the detector and fault patterns of a threshold group."""
+        self.detector = self.detectors[group]
+        self.bank.patterns = self.patterns.get(group, {})
+        return self
+
+    def healthy(self, measured: dict[str, np.ndarray]) -> BankState:
+        return monitor_state(self.bank, self.detector, measured, start=self.monitor_from)
+
+    @staticmethod
+    def calibrate(
+        maxima: Sequence[np.ndarray], block_s: float, duration_s: float, far: float, method: str
+    ) -> list[Threshold]:
+        channels = maxima[0].shape[1]
+        rate = far / channels
+        return [
+            calibrate_threshold([m[:, c] for m in maxima], block_s, rate, method=method, segment_s=duration_s)
+            for c in range(channels)
+        ]
+
+    def false_alarms(self, state: BankState, thresholds: Sequence[Threshold]) -> int:
+        limits = np.array([th.value for th in thresholds])
+        with np.errstate(invalid="ignore"):
+            return episodes((state.statistic > limits[None, :]).any(axis=1))
+
+    def learn(
+        self,
+        states: Sequence[BankState],
+        thresholds: Sequence[Threshold],
+        references: dict[str, Sequence[Any]],
+        dt: float,
+        onsets: Sequence[int],
+    ) -> dict[str, dict[frozenset[int], int]]:
+        """Fault patterns of reference faults on training flights (:func:`aerofdi.learn_patterns`)."""
+        return learn_patterns(
+            self.bank,
+            self.detector,
+            [th.value for th in thresholds],
+            states,
+            references,
+            dt=dt,
+            onsets=onsets,
+            hold_s=self.hold_s,
+            level=self.level,
+        )
+
+    def evaluate(
+        self,
+        measured: dict[str, np.ndarray],
+        state: BankState,
+        case: Any,
+        onset_s: float,
+        thresholds: Sequence[Threshold],
+        dt: float,
+        horizon: int,
+    ) -> Outcome:
+        t = measured["t"]
+        latency = self.latency
+        onset = int(np.searchsorted(t, onset_s - 1e-9))
+        hold = round(self.hold_s / dt)
+        end = onset + horizon - latency + hold + 1
+
+        def apply(times: np.ndarray, values: np.ndarray) -> np.ndarray:
+            return case.apply(times, values, onset_s)
+
+        first, statistic = fault_statistic(self.bank, self.detector, state, case.sensor, apply, onset, end)
+        result = isolate(
+            statistic,
+            [th.value for th in thresholds],
+            self.bank,
+            dt=dt,
+            hold_s=self.hold_s,
+            level=self.level,
+            start=onset - latency - first,
+        )
+        if result.alarm_index is None:
+            return Outcome(None, None)
+        delay = float(t[first + result.alarm_index] + latency * dt - onset_s)
+        if delay > horizon * dt + 1e-9:
+            return Outcome(None, None)
+        return Outcome(delay, result.sensor)

@@ -1,0 +1,360 @@
+"""The detection benchmark's scenario block, markdown table and plot."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+__all__ = ["calibration_entry", "markdown", "plot", "scenario_block"]
+
+_TARGET_SENSORS = ("p", "q", "r")
+_SCOPES = {
+    "turbulence": "every setting of the same turbulence level (whatever the manoeuvre)",
+    "pooled": "every setting together (one set of thresholds for every condition)",
+    "per_setting": "each setting",
+}
+
+
+def calibration_entry(key: tuple[str, str], thresholds: dict[str, Any], aerofdi: Any) -> dict[str, Any]:
+    """Thresholds of one setting (JSON-ready)."""
+    paper1 = thresholds["paper1"]
+    return {
+        "excitation": key[0],
+        "turbulence": key[1],
+        "paper1": {
+            "threshold": paper1.value,
+            "gumbel_loc": paper1.parameters.get("loc"),
+            "gumbel_scale": paper1.parameters.get("scale"),
+            "calibration_max": paper1.parameters.get("observed_max"),
+            "flights": paper1.segments,
+        },
+        "aerofdi": {
+            name: {"threshold": th.value, "calibration_max": th.parameters.get("observed_max")}
+            for name, th in zip(aerofdi.bank.names, thresholds["aerofdi"], strict=True)
+        },
+    }
+
+
+def patterns_entry(
+    keys: list[tuple[str, str]], patterns: dict[int, Any], aerofdi: Any
+) -> list[dict[str, Any]]:
+    """Learned fault patterns per setting: sensor -> [[fired residuals], count] (JSON-ready)."""
+    names = aerofdi.bank.names
+    out = []
+    for index, (excitation, turbulence) in enumerate(keys):
+        table = {
+            sensor: sorted(
+                ([[names[i] for i in sorted(fired)], count] for fired, count in counts.items()),
+                key=lambda item: -item[1],
+            )
+            for sensor, counts in patterns[index].items()
+        }
+        out.append({"excitation": excitation, "turbulence": turbulence, "patterns": table})
+    return out
+
+
+def scenario_block(
+    settings: Any,
+    noise: Any,
+    scales: dict[str, Any],
+    paper1: Any,
+    aerofdi: Any,
+    calibration: list[dict[str, Any]],
+    timings: dict[str, float],
+) -> dict[str, Any]:
+    """The ``scenario`` part of ``detection.json``: everything needed to read and rerun the figures."""
+    import aerofdi as af
+
+    detector = aerofdi.detector
+    return {
+        "benchmark": "aerofdi bench detection",
+        "aerofdi_version": af.__version__,
+        "aircraft": "c172p",
+        "trim": {"altitude_ft": 8000.0, "airspeed_kt": 100.58, "heading_deg": 45.0},
+        "duration_s": settings.duration_s,
+        "dt": settings.dt,
+        "settings": settings.to_dict(),
+        "noise": noise.to_dict(),
+        "excitation": {
+            "paper": "paper 1's sinusoids (da = A sin wt, de = A sin(wt + 45 deg), dr = A cos wt, "
+            "w = 30 deg/s), "
+            "a common phase shift U(-180, 180) deg and amplitude A = U(0.8, 1.2) deg per flight",
+            "varied": "per flight one of: sinusoids at U(20, 40) deg/s with per-surface phases and "
+            "amplitudes "
+            "U(0.6, 1.4) deg; a multisine in a random band (0.03-0.1 to 0.8-2 Hz, 4-9 lines per surface); "
+            "a chirp in a random band (0.02-0.1 to 0.5-1.5 Hz)",
+            "every_flight": "own seed: excitation draw, 1-deg random pre-manoeuvre (initial state), "
+            "turbulence realization (JSBSim milspec, light = severity 3, 15 kt at 20 ft)",
+        },
+        "flights": {
+            "paper1_training": "paper 1's flight (seed1-healthy), samples 2500-20000",
+            "aerofdi_training": f"{settings.training_flights} broadband flights (multisine 0.05-2 Hz / chirp "
+            "0.02-1.5 Hz, calm and light turbulence)",
+            "calibration_per_setting": settings.calibration_flights,
+            "heldout_per_setting": settings.heldout_flights,
+            "fault_bases": f"the first {settings.runs} held-out flights of each setting "
+            "(own noise and onset per run)",
+        },
+        "faults": {
+            "applied": "after the flight, to the noisy reading of one sensor (aerofdi.faults)",
+            "onset_s": f"uniform in {list(settings.onset_range_s)} per run",
+            "detection_horizon_s": settings.horizon_s,
+            "magnitudes": "bias 3 and 10 noise stds; drift 0.05 and 0.02 (deg/s^2 for p q r, deg/s for "
+            "angles); "
+            "stuck at the onset reading; scale 1.2 and 0.8 about zero; saturation at 1.0 and 0.5 x the "
+            "sensor's clean std about its trim value; rate saturation 2.0 and 0.5 x std per s; deadzone "
+            "0.2 and 0.5 x std about trim; jam at 0",
+            "sensor_scales": {
+                name: {"clean_std": s.amplitude, "trim": s.center, "noise_std": s.noise}
+                for name, s in scales.items()
+            },
+        },
+        "methods": {
+            "paper1": {
+                "residual": "r - T(p, q, beta), noncausal FIR r = d = 50 (paper 1 eq. 22), least squares",
+                "statistic": "trailing E(k) of eq. (23), w = 1000, from sample 2500",
+                "threshold": f"Gumbel law of per-flight maxima, {settings.far_per_hour:g} false alarms per "
+                "flight hour, per setting",
+                "alarm_time": "t_k + d dt",
+                "isolation": "none (isolated_correct is null)",
+            },
+            "aerofdi": {
+                "bank": aerofdi.bank.describe(),
+                "isolable_groups": {k: list(v) for k, v in aerofdi.bank.isolable_groups().items()},
+                "statistic": "per residual: 30-s running mean removed, AR(150) prewhitening (Yule-Walker on "
+                "the training flights' residuals), step and ramp matched filters over windows "
+                f"{list(aerofdi.windows)} samples, max |z|",
+                "detector": None if detector is None else detector.to_dict(),
+                "threshold": f"per residual, Gumbel law of per-flight maxima at "
+                f"{settings.far_per_hour:g}/{len(aerofdi.bank.names)} false alarms per flight hour "
+                "(union bound: the bank's rate is at most the target), from the calibration flights of "
+                + _SCOPES[settings.aerofdi_thresholds],
+                "isolation": f"alarm = first residual above its threshold; fired set = residuals above "
+                f"{aerofdi.level:g} x threshold within {aerofdi.hold_s:g} s; the decision names the only "
+                "sensor that explains the fired set: one of its learned fault patterns (reference faults "
+                "bias 10 noise stds and drift 2 noise stds per s, on every bank sensor, at 150, 250 and "
+                "350 s of the training flights of the same threshold group, share >= 5%), else undetermined; "
+                "every sensor of the bank is a hypothesis",
+                "alarm_time": f"t_k + {aerofdi.latency} dt",
+            },
+        },
+        "calibration": calibration,
+        "healthy_flight_hours": "full 500-s flights (monitoring from 25 s; aerofdi's statistic from 40 s)",
+        "isolated_correct": "fraction of all runs (undetected runs count as not isolated)",
+        "runtime_s": {key: round(value, 1) for key, value in timings.items()},
+    }
+
+
+def _fmt(value: Any, digits: int = 2) -> str:
+    if value is None:
+        return "–"
+    if isinstance(value, float):
+        return f"{value:.{digits}f}"
+    return str(value)
+
+
+def markdown(result: dict[str, Any]) -> str:
+    """The benchmark as markdown: false alarms, the issue's targets, every case."""
+    scenario = result["scenario"]
+    methods = result["methods"]
+    pooled = {
+        "turbulence": "per turbulence level, all manoeuvres together",
+        "pooled": "all settings together",
+        "per_setting": "per setting",
+    }[scenario["settings"]["aerofdi_thresholds"]]
+    signals = scenario["noise"].get("signals", [])
+    noisy = "every sensor" if len(signals) >= 16 else ", ".join(signals) + " only"
+    lines = [
+        "# Monte Carlo detection benchmark (issue 7)",
+        "",
+        f"Generated by `aerofdi bench detection` (aerofdi {scenario['aerofdi_version']}); "
+        f"{scenario['runtime_s'].get('total_s', 0):.0f} s on this machine "
+        f"(flights {scenario['runtime_s'].get('flights_s', 0):.0f} s, Monte Carlo "
+        f"{scenario['runtime_s'].get('monte_carlo_s', 0):.0f} s).",
+        "",
+        f"JSBSim c172p at paper 1's condition, {scenario['duration_s']:g}-s flights at "
+        f"{1 / scenario['dt']:g} Hz. Noise: {scenario['noise']['kind']}, SNR {scenario['noise']['snr']:g} "
+        f"(std kind) relative to {scenario['noise']['relative_to']}, on {noisy}. Thresholds from "
+        f"{scenario['flights']['calibration_per_setting']} calibration flights per setting (paper1: per "
+        f"setting; aerofdi: {pooled}); false alarms on "
+        f"{scenario['flights']['heldout_per_setting']} other flights per setting; fault runs on "
+        f"{scenario['flights']['fault_bases']}. Detection within "
+        f"{scenario['faults']['detection_horizon_s']:g} s "
+        "of the onset; isolated = fraction of all runs in which the named sensor is the faulty one.",
+        "",
+        "## False alarms",
+        "",
+        "| method | excitation | turbulence | flight hours | false alarms |",
+        "|---|---|---|---:|---:|",
+    ]
+    for name, method in methods.items():
+        for entry in method["by_setting"]:
+            lines.append(
+                f"| {name} | {entry['excitation']} | {entry['turbulence']} | "
+                f"{entry['healthy_flight_hours']:.2f} | {entry['false_alarms']} |"
+            )
+        lines.append(
+            f"| **{name}** | all | all | {method['healthy_flight_hours']:.2f} | {method['false_alarms']} "
+            f"({_fmt(method['false_alarms_per_hour'], 3)}/h) |"
+        )
+    lines += [
+        "",
+        "## Drift 0.05 deg/s^2 on the rate gyros (the issue's targets)",
+        "",
+        "| excitation | turbulence | sensor | paper1 detected | paper1 median / p95 (s) | aerofdi detected | "
+        "aerofdi median / p95 (s) | aerofdi isolated |",
+        "|---|---|---|---:|---:|---:|---:|---:|",
+    ]
+    index = {
+        (m, c["fault"], c["sensor"], c["magnitude"], c["excitation"], c["turbulence"]): c
+        for m, method in methods.items()
+        for c in method["cases"]
+    }
+    settings = [(s["excitation"], s["turbulence"]) for s in methods["aerofdi"]["by_setting"]]
+    for excitation, turbulence in settings:
+        for sensor in _TARGET_SENSORS:
+            p = index.get(("paper1", "drift", sensor, 0.05, excitation, turbulence))
+            a = index.get(("aerofdi", "drift", sensor, 0.05, excitation, turbulence))
+            if p is None or a is None:
+                continue
+            lines.append(
+                f"| {excitation} | {turbulence} | {sensor} | {_fmt(p['detected'])} | "
+                f"{_fmt(p['delay_median_s'])} / {_fmt(p['delay_p95_s'])} | {_fmt(a['detected'])} | "
+                f"{_fmt(a['delay_median_s'])} / {_fmt(a['delay_p95_s'])} | {_fmt(a['isolated_correct'])} |"
+            )
+    lines += [
+        "",
+        "## Every case",
+        "",
+        "Cells: detected fraction, median delay (s); aerofdi also the isolated fraction.",
+        "",
+        "| fault | sensor | magnitude | excitation | turbulence | runs | paper1 | aerofdi "
+        "| aerofdi isolated |",
+        "|---|---|---:|---|---|---:|---:|---:|---:|",
+    ]
+    for case in methods["aerofdi"]["cases"]:
+        key = (case["fault"], case["sensor"], case["magnitude"], case["excitation"], case["turbulence"])
+        p = index.get(("paper1", *key))
+        paper_cell = "–" if p is None else f"{_fmt(p['detected'])}, {_fmt(p['delay_median_s'], 1)}"
+        lines.append(
+            f"| {case['fault']} | {case['sensor']} | {_fmt(case['magnitude'], 3)} | {case['excitation']} | "
+            f"{case['turbulence']} | {case['runs']} | {paper_cell} | "
+            f"{_fmt(case['detected'])}, {_fmt(case['delay_median_s'], 1)} | "
+            f"{_fmt(case['isolated_correct'])} |"
+        )
+    lines += [
+        "",
+        "## What aerofdi named when it was not the faulty sensor",
+        "",
+        "Detected runs only, summed over kinds, magnitudes and settings (the rest named the faulty sensor).",
+        "",
+        "| faulty sensor | detected runs | named correctly | named otherwise |",
+        "|---|---:|---:|---|",
+    ]
+    for sensor in dict.fromkeys(c["sensor"] for c in methods["aerofdi"]["cases"]):
+        cases = [c for c in methods["aerofdi"]["cases"] if c["sensor"] == sensor]
+        detected = sum(round(c["detected"] * c["runs"]) for c in cases)
+        correct = sum(round(c["isolated_correct"] * c["runs"]) for c in cases)
+        named: dict[str, int] = {}
+        for entry in scenario.get("aerofdi_other_decisions", []):
+            if entry["sensor"] == sensor:
+                for name, count in entry["named"].items():
+                    named[name] = named.get(name, 0) + count
+        other = ", ".join(f"{name} {count}" for name, count in sorted(named.items(), key=lambda x: -x[1]))
+        lines.append(f"| {sensor} | {detected} | {correct} | {other or '–'} |")
+    lines += ["", "## Thresholds", ""]
+    for entry in scenario["calibration"]:
+        aer = ", ".join(f"{k} {v['threshold']:.2f}" for k, v in entry["aerofdi"].items())
+        lines.append(
+            f"- {entry['excitation']} / {entry['turbulence']}: paper1 E(k) > "
+            f"{entry['paper1']['threshold']:.3g} (largest calibration maximum "
+            f"{entry['paper1']['calibration_max']:.3g}); aerofdi (whitened units) {aer}"
+        )
+    lines.append("")
+    return "\n".join(lines)
+
+
+def plot(result: dict[str, Any], path: Path) -> None:
+    """Two panels: drift delays on p, q, r per setting; detected fraction per fault kind and method."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from aerofdi._atomic import atomic_path
+    from aerofdi.errors import FlightFileError
+
+    methods = result["methods"]
+    settings = [(s["excitation"], s["turbulence"]) for s in methods["aerofdi"]["by_setting"]]
+    figure, (left, right) = plt.subplots(1, 2, figsize=(12, 4.5))
+    width = 0.8 / (2 * len(_TARGET_SENSORS))
+    colors = {"paper1": "#b0b0b0", "aerofdi": "#1f77b4"}
+    hatches = {"p": "", "q": "//", "r": ".."}
+    for m_index, name in enumerate(("paper1", "aerofdi")):
+        cases = {
+            (c["sensor"], c["excitation"], c["turbulence"]): c
+            for c in methods[name]["cases"]
+            if c["fault"] == "drift" and c["magnitude"] == 0.05
+        }
+        for s_index, sensor in enumerate(_TARGET_SENSORS):
+            x = (
+                np.arange(len(settings))
+                + (m_index * len(_TARGET_SENSORS) + s_index) * width
+                - 0.4
+                + width / 2
+            )
+            median = []
+            upper = []
+            for key in settings:
+                case = cases.get((sensor, *key))
+                value = None if case is None else case["delay_median_s"]
+                p95 = None if case is None else case["delay_p95_s"]
+                median.append(np.nan if value is None else value)
+                upper.append(0.0 if value is None or p95 is None else p95 - value)
+            left.bar(
+                x,
+                median,
+                width,
+                yerr=[np.zeros(len(x)), upper],
+                color=colors[name],
+                hatch=hatches[sensor],
+                edgecolor="black",
+                linewidth=0.5,
+                capsize=2,
+                label=f"{name} {sensor}",
+            )
+    left.set_xticks(np.arange(len(settings)), [f"{e}\n{t}" for e, t in settings])
+    left.set_ylabel("delay (s): median, bar to p95")
+    left.set_yscale("log")
+    left.set_title("drift 0.05 deg/s$^2$ on p, q, r")
+    left.legend(fontsize=7, ncol=2)
+    kinds = sorted({c["fault"] for c in methods["aerofdi"]["cases"]})
+    for m_index, name in enumerate(("paper1", "aerofdi")):
+        rates = []
+        for kind in kinds:
+            values = [
+                c["detected"]
+                for c in methods[name]["cases"]
+                if c["fault"] == kind and c["detected"] is not None
+            ]
+            rates.append(float(np.mean(values)) if values else np.nan)
+        right.bar(
+            np.arange(len(kinds)) + (m_index - 0.5) * 0.4,
+            rates,
+            0.4,
+            color=colors[name],
+            label=name,
+            edgecolor="black",
+            linewidth=0.5,
+        )
+    right.set_xticks(np.arange(len(kinds)), kinds, rotation=30, ha="right")
+    right.set_ylim(0, 1.05)
+    right.set_ylabel("detected fraction (mean over sensors, magnitudes, settings)")
+    right.set_title("every fault kind")
+    right.legend(fontsize=8)
+    figure.tight_layout()
+    with atomic_path(path, error=FlightFileError) as target:
+        figure.savefig(target, dpi=110, format="png")
+    plt.close(figure)

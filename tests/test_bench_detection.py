@@ -1,0 +1,129 @@
+"""``aerofdi bench detection --quick``: the JSON schema of issue 7, the table, the plot, honest numbers."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from typer.testing import CliRunner
+
+from aerofdi.benchmarks import DetectionBenchmarkSettings
+from aerofdi.cli import app
+from aerofdi.errors import ConfigurationError
+
+CASE_KEYS = {
+    "fault",
+    "sensor",
+    "magnitude",
+    "excitation",
+    "turbulence",
+    "runs",
+    "detected",
+    "delay_median_s",
+    "delay_p95_s",
+    "isolated_correct",
+}
+METHOD_KEYS = {"healthy_flight_hours", "false_alarms", "false_alarms_per_hour", "by_setting", "cases"}
+SETTING_KEYS = {"excitation", "turbulence", "healthy_flight_hours", "false_alarms"}
+KINDS = {"bias", "drift", "stuck", "scale", "saturation", "rate_saturation", "deadzone", "jam"}
+
+
+@pytest.fixture(scope="module")
+def quick_run(tmp_path_factory):
+    folder = tmp_path_factory.mktemp("bench")
+    result = CliRunner().invoke(
+        app, ["bench", "detection", "--quick", "--out", str(folder), "--processes", "2"]
+    )
+    assert result.exit_code == 0, result.output
+    return folder, json.loads((folder / "detection.json").read_text())
+
+
+def test_schema_of_detection_json(quick_run) -> None:
+    folder, data = quick_run
+    assert set(data) == {"scenario", "methods"}
+    assert isinstance(data["scenario"], dict)
+    assert set(data["methods"]) == {"paper1", "aerofdi"}
+    settings = DetectionBenchmarkSettings.quick()
+    for name, method in data["methods"].items():
+        assert set(method) == METHOD_KEYS
+        assert {(s["excitation"], s["turbulence"]) for s in method["by_setting"]} == {
+            (e, t) for e in ("paper", "varied") for t in ("none", "light")
+        }
+        for entry in method["by_setting"]:
+            assert set(entry) == SETTING_KEYS
+            assert entry["healthy_flight_hours"] == pytest.approx(
+                settings.heldout_flights * 500 / 3600, rel=1e-3
+            )
+            assert isinstance(entry["false_alarms"], int)
+            assert entry["false_alarms"] >= 0
+        assert method["healthy_flight_hours"] == pytest.approx(
+            sum(s["healthy_flight_hours"] for s in method["by_setting"])
+        )
+        assert method["false_alarms"] == sum(s["false_alarms"] for s in method["by_setting"])
+        assert method["false_alarms_per_hour"] == pytest.approx(
+            method["false_alarms"] / method["healthy_flight_hours"]
+        )
+        assert {c["fault"] for c in method["cases"]} == KINDS
+        assert len(method["cases"]) == 4 * len(KINDS) * 3  # settings x kinds x p, q, r (one magnitude)
+        for case in method["cases"]:
+            assert set(case) == CASE_KEYS
+            assert case["runs"] == settings.runs
+            assert 0.0 <= case["detected"] <= 1.0
+            if case["detected"] > 0:
+                assert 0.0 <= case["delay_median_s"] <= case["delay_p95_s"] <= settings.horizon_s
+            else:
+                assert case["delay_median_s"] is None
+                assert case["delay_p95_s"] is None
+            if name == "paper1":
+                assert case["isolated_correct"] is None  # paper 1 does not isolate
+            else:
+                assert 0.0 <= case["isolated_correct"] <= case["detected"] + 1e-12
+            assert case["magnitude"] is None if case["fault"] == "stuck" else math.isfinite(case["magnitude"])
+    assert (folder / "detection.md").read_text().startswith("# Monte Carlo detection benchmark")
+    assert (folder / "detection.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_quick_numbers_are_those_of_the_methods(quick_run) -> None:
+    """Even small, the run shows what the full one measures: aerofdi detects gyro drifts in every setting,
+    names the gyro in calm air and says "undetermined" (never another sensor) in turbulence, where it
+    cannot tell a gyro fault from an attitude fault; paper 1 sees its drifts only on its own sinusoid."""
+    _, data = quick_run
+    cases = {
+        (m, c["fault"], c["sensor"], c["excitation"], c["turbulence"]): c
+        for m, block in data["methods"].items()
+        for c in block["cases"]
+    }
+    others = {
+        (d["fault"], d["sensor"], d["excitation"], d["turbulence"]): d["named"]
+        for d in data["scenario"]["aerofdi_other_decisions"]
+    }
+    for excitation in ("paper", "varied"):
+        for turbulence in ("none", "light"):
+            for sensor in ("p", "q", "r"):
+                drift = cases[("aerofdi", "drift", sensor, excitation, turbulence)]
+                assert drift["detected"] == 1.0
+                assert drift["delay_median_s"] < 5.0
+                if turbulence == "none":
+                    assert drift["isolated_correct"] >= 0.6
+                named = others.get(("drift", sensor, excitation, turbulence), {})
+                assert set(named) <= {"undetermined"}, named
+    paper_drift = cases[("paper1", "drift", "q", "paper", "none")]
+    assert paper_drift["detected"] == 1.0
+    assert paper_drift["delay_median_s"] > 5.0
+    assert cases[("paper1", "drift", "q", "varied", "none")]["detected"] == 0.0  # its model does not hold
+    scenario = data["scenario"]
+    assert scenario["noise"]["snr"] == 50.0
+    assert scenario["noise"]["snr_kind"] == "std"
+    assert scenario["methods"]["paper1"]["isolation"].startswith("none")
+
+
+def test_settings_reject_inconsistent_sizes() -> None:
+    with pytest.raises(ConfigurationError, match=r"^runs:"):
+        DetectionBenchmarkSettings(runs=20, heldout_flights=10)
+    with pytest.raises(ConfigurationError, match=r"^calibration_flights:"):
+        DetectionBenchmarkSettings(calibration_flights=3)
+    with pytest.raises(ConfigurationError, match=r"^onset_range_s:"):
+        DetectionBenchmarkSettings(onset_range_s=(150.0, 450.0))
+    with pytest.raises(ConfigurationError, match=r"^kinds:"):
+        DetectionBenchmarkSettings(kinds=("bias", "melt"))
