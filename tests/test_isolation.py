@@ -16,17 +16,17 @@ DT = 0.01
 def test_default_bank_signatures_and_isolable_groups() -> None:
     bank = af.ResidualBank(DEFAULT_BANK)
     assert bank.names == ["p", "q", "r", "u_dot", "v_dot", "w_dot"]
-    # gyros: their kinematic residual, and the force equations' rotation terms (q u - p v ...)
-    assert bank.signature_of("p") == {0, 4, 5}
-    assert bank.signature_of("q") == {1, 3, 5}
-    assert bank.signature_of("r") == {2, 3, 4}
-    assert bank.signature_of("psi") == {0, 1, 2}  # heading: only through the Euler-angle rates
-    assert bank.signature_of("theta") == {0, 1, 2, 3, 4, 5}  # pitch: kinematics and gravity on every axis
+    # each gyro only in its kinematic residual (the force equations take the rates from the attitude)
+    for index, gyro in enumerate(("p", "q", "r")):
+        assert bank.signature_of(gyro) == {index}
+    for angle in ("phi", "theta", "psi"):  # Euler-angle rates, gravity and Coriolis directions
+        assert bank.signature_of(angle) == {0, 1, 2, 3, 4, 5}
     assert bank.signature_of("ay") == {4}
     groups = bank.isolable_groups()
     assert groups["p"] == ("p",)
     assert groups["ax"] == ("ax",)
     assert set(groups["beta"]) == {"vt_kt", "alpha", "beta"}  # the air data enter every force equation
+    assert set(groups["phi"]) == {"phi", "theta", "psi"}  # structurally alike: the learned patterns differ
     matrix = bank.signature_matrix()
     assert matrix.shape == (6, len(bank.sensors))
     assert matrix[:, bank.sensors.index("theta")].all()
@@ -54,13 +54,15 @@ def test_decision_logic_on_synthetic_statistics() -> None:
 
 def test_learned_patterns_override_the_structural_signature() -> None:
     bank = af.ResidualBank(DEFAULT_BANK)
-    assert bank.decide({0}) == UNDETERMINED  # structurally nothing has the signature {p} alone
+    assert bank.decide({0}) == "p"  # structurally only the roll gyro fires the roll residual alone
+    assert bank.decide({0, 4}) == UNDETERMINED  # and nothing has exactly this signature
     bank.patterns = {"p": {frozenset({0}): 30}, "phi": {frozenset({0, 4}): 27, frozenset({0}): 3}}
-    assert bank.decide({0, 4}) == "phi"
-    assert bank.candidates({0}) == ("p", "phi")  # phi also fired the roll residual alone (10 %)
-    bank.min_share = 0.2
-    assert bank.decide({0}) == "p"
-    assert bank.decide({0, 1, 2, 3, 4, 5}) == "theta"  # a sensor without patterns: structural
+    assert bank.decide({0, 4}) == "phi"  # what a roll-attitude fault does fire
+    assert bank.candidates({0}) == ("p", "phi")  # phi also fired the roll residual alone (10 %) ...
+    assert bank.decide({0}) == "p"  # ... 10 times less often than p did: p is named
+    bank.patterns["phi"] = {frozenset({0, 4}): 20, frozenset({0}): 10}  # as in turbulence
+    assert bank.decide({0}) == UNDETERMINED  # likelihoods 1 and 1/3: not 5 times apart
+    assert bank.decide({1}) == "q"  # a sensor without patterns: its structural signature
 
 
 def _known_system(seed: int, n: int = 30_000) -> dict[str, np.ndarray]:
@@ -224,13 +226,17 @@ def test_force_equations_hold_on_jsbsim_and_see_an_attitude_error(calm_flight) -
     specs = [af.ResidualSpec(axis, VELOCITY_AXES[axis], d=25, kind="velocity") for axis in "uvw"]
     bank = af.ResidualBank(specs).fit([calm_flight])
     e = bank.residuals(calm_flight)[2500:]
-    assert np.nanmax(np.nanstd(e, axis=0)) < 0.05  # ft/s^2, against accelerations of ~3 ft/s^2
+    assert np.nanmax(np.nanstd(e, axis=0)) < 0.002  # ft/s^2, against accelerations of ~3 ft/s^2
+    gravity, north, down = bank.force_parameters  # JSBSim's local gravity; the flight is at the equator
+    assert gravity == pytest.approx(32.06, abs=0.02)
+    assert north == pytest.approx(1.0, abs=0.05)
+    assert abs(down) < 0.05
     faulty = dict(calm_flight)
     faulty["phi"] = calm_flight["phi"] + np.where(calm_flight["t"] >= 60.0, 0.5, 0.0)
     shift = np.nanmean(bank.residuals(faulty)[7000:11000, 1]) - np.nanmean(e[3500:8500, 1])
     theta = np.radians(np.mean(calm_flight["theta"][7000:11000]))
     phi = np.radians(np.mean(calm_flight["phi"][7000:11000]))
-    expected = -32.174 * np.cos(theta) * np.cos(phi) * np.radians(0.5)  # -d(g cos(theta) sin(phi))
+    expected = -gravity * np.cos(theta) * np.cos(phi) * np.radians(0.5)  # -d(g cos(theta) sin(phi))
     assert shift == pytest.approx(expected, rel=0.1)
 
 
@@ -254,9 +260,11 @@ def test_learned_patterns_separate_a_gyro_from_an_attitude_fault(calm_flight) ->
     limits = 1.5 * np.nanmax(state.statistic, axis=0)
     references = {
         "p": [lambda onset: Fault("bias", onset_s=onset, params={"value": 0.2})],
-        "phi": [lambda onset: Fault("drift", onset_s=onset, params={"slope": 0.1})],
+        "phi": [lambda onset: Fault("bias", onset_s=onset, params={"value": 0.5})],
     }
-    patterns = af.learn_patterns(bank, detector, limits, [state], references, dt=DT, onsets=[5000, 8000])
+    patterns = af.learn_patterns(
+        bank, detector, limits, [state], references, dt=DT, onsets=[5000, 8000], hold_s=2.0
+    )
     assert patterns["p"] == {frozenset({0}): 2}
     assert patterns["phi"] == {frozenset({0, 1}): 2}  # the roll rate and the side-force equation
     assert bank.decide({0}, among=["p", "phi"]) == "p"

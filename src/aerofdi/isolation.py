@@ -28,11 +28,12 @@ model); they are not in the default bank because their model error grows in larg
 
 Decision logic (:func:`isolate`): the first sample at which any residual's statistic exceeds its
 threshold is the alarm; the residuals whose statistic exceeds ``level`` times its threshold within
-``hold_s`` seconds of it form the **fired set** :math:`F`. A sensor *explains* :math:`F` when :math:`F` is
-one of its **learned patterns** (:func:`learn_patterns`: reference faults injected on training flights,
-a pattern counting when it occurred in at least ``min_share`` of them) or, for a sensor without learned
-patterns, when :math:`F` equals its structural signature. The decision names the sensor if exactly one
-hypothesis explains :math:`F`, and says ``"undetermined"`` otherwise. A structural signature says which
+``hold_s`` seconds of it form the **fired set** :math:`F`. The likelihood of sensor ``j`` is the share of
+its **learned patterns** equal to :math:`F` (:func:`learn_patterns`: reference faults injected on training
+flights) or, for a sensor without learned patterns, 1 if :math:`F` is its structural signature and 0
+otherwise. The decision names the most likely sensor when it explains :math:`F` at least ``min_ratio``
+(5) times better than every other hypothesis, and says ``"undetermined"`` otherwise (no hypothesis, or
+two that explain :math:`F` alike). A structural signature says which
 residuals a fault *can* move; the learned patterns say which it *does* move above the thresholds — a
 roll-attitude fault reaches the pitch and yaw residuals only through products with small rates, and in
 turbulence the force equations no longer see it, so it fires the roll residual alone, exactly like a
@@ -107,11 +108,11 @@ def sources_of(name: str) -> tuple[str, ...]:
 _KINDS = ("fir", "kinematic", "velocity")
 #: Body-axis velocity kinematics (``kind="velocity"``): per axis, the sensors its force equation reads.
 VELOCITY_AXES: dict[str, tuple[str, ...]] = {
-    "u": ("vt_kt", "alpha", "beta", "ax", "theta", "q", "r"),
-    "v": ("vt_kt", "alpha", "beta", "ay", "theta", "phi", "p", "r"),
-    "w": ("vt_kt", "alpha", "beta", "az", "theta", "phi", "p", "q"),
+    axis: ("vt_kt", "alpha", "beta", force, "theta", "phi", "psi", "p_kin", "q_kin", "r_kin")
+    for axis, force in (("u", "ax"), ("v", "ay"), ("w", "az"))
 }
 _GRAVITY_FPS2 = 32.174
+_EARTH_RATE_RAD_S = 7.2921159e-5
 _KT_TO_FPS = 1852.0 / 3600.0 / 0.3048
 
 
@@ -137,7 +138,9 @@ class ResidualSpec:
         ``"velocity"``: the body-axis force equation of axis ``output`` (``"u"``, ``"v"`` or ``"w"``),
         exact for any forces, e.g. :math:`\\dot v = a_y + g\\cos\\theta\\sin\\phi + p w - r u` with
         :math:`(u, v, w) = V(\\cos\\alpha\\cos\\beta, \\sin\\beta, \\sin\\alpha\\cos\\beta)` from the air
-        data, the specific forces ``ax ay az`` and the gyros (Stevens, Lewis & Johnson, eq. 1.7-18):
+        data, the specific forces ``ax ay az`` and the body rates of the attitude kinematics (``p_kin``
+        ..., not the gyros, so that a gyro fault moves its own residual only), plus the Earth's
+        Coriolis acceleration (Stevens, Lewis & Johnson, eq. 1.7-18):
         :math:`e = F(q)(\\dot v - \\ldots)` in ft/s^2, ``inputs`` must be :data:`VELOCITY_AXES` of the
         axis. It holds in calm air only: in turbulence the air-relative velocity changes with the gusts.
         Its name is ``"<axis>_dot"``.
@@ -214,7 +217,7 @@ class ResidualSpec:
     @property
     def latency(self) -> int:
         """Samples after ``k`` needed for the residual at ``k``: ``d`` (+1 for a forward difference)."""
-        derived = self.kind == "velocity" or any(name in _DERIVED for name in self.inputs)
+        derived = any(name in _DERIVED for name in self.inputs)
         return self.d + (1 if derived else 0)
 
     def prefilter(self, dt: float) -> np.ndarray:
@@ -267,18 +270,19 @@ def _record_dt(record: Any) -> tuple[np.ndarray, float]:
     return t, dt
 
 
-def _velocity_residual(spec: ResidualSpec, columns: Mapping[str, np.ndarray], dt: float) -> np.ndarray:
-    """:math:`F(q)` of the force-equation defect of one body axis (``kind="velocity"``), ft/s^2.
+def _velocity_terms(
+    spec: ResidualSpec, columns: Mapping[str, np.ndarray], dt: float
+) -> tuple[np.ndarray, np.ndarray]:
+    """The force-equation defect of one body axis without gravity and Coriolis, and their regressors.
 
-    The velocity derivative is the forward difference ``(x[k+1] - x[k]) / dt`` (JSBSim's timing: row
-    ``k``'s rates and forces move the state from ``k`` to ``k+1``), so the velocities and angles in the
-    equation are taken at the midpoint and the gyros and specific forces at row ``k``.
+    Returns ``(defect, regressors)``, lengths ``N - 1`` and ``(N - 1, 3)``: for the ``v`` axis the defect
+    is :math:`\\dot v - (a_y + p w - r u)`, which equals ``regressors @ [g, cos(lat), sin(lat)]``: the
+    gravity direction on the axis (:math:`\\cos\\theta\\sin\\phi`) times the local gravity, and the
+    Coriolis acceleration :math:`-2\\Omega_e \\times V` of the Earth's rotation (north and down parts of
+    :math:`\\Omega_e`, ~0.02 ft/s^2 at 100 kt). The derivative is the forward difference
+    ``(x[k+1] - x[k]) / dt`` with velocities, angles and specific forces at the midpoint and the gyros
+    at row ``k`` (exact to ~1e-3 ft/s^2 for JSBSim's integration).
     """
-    n = columns[spec.inputs[0]].shape[0]
-    out = np.full(n, np.nan)
-    taps = spec.prefilter(dt)
-    if n < taps.size + 2:
-        return out
     radians = np.pi / 180.0
     speed = columns["vt_kt"] * _KT_TO_FPS
     alpha = columns["alpha"] * radians
@@ -293,25 +297,68 @@ def _velocity_residual(spec: ResidualSpec, columns: Mapping[str, np.ndarray], dt
         return 0.5 * (x[:-1] + x[1:])
 
     u, v, w = (midpoint(velocity[axis]) for axis in "uvw")
-    theta = midpoint(columns["theta"] * radians)
-    g = _GRAVITY_FPS2
+    theta, phi = (midpoint(columns[name] * radians) for name in ("theta", "phi"))
+    psi = midpoint(np.unwrap(columns["psi"], period=360.0) * radians)
+    st, ct, sp, cp, ss, cs = np.sin(theta), np.cos(theta), np.sin(phi), np.cos(phi), np.sin(psi), np.cos(psi)
+    down = (-st, sp * ct, cp * ct)  # e_D in body axes: the gravity direction
+    north = (ct * cs, sp * st * cs - cp * ss, cp * st * cs + sp * ss)  # e_N in body axes
+
+    def cross(e: tuple[np.ndarray, ...], index: int) -> np.ndarray:
+        return (e[1] * w - e[2] * v, e[2] * u - e[0] * w, e[0] * v - e[1] * u)[index]
+
     axis = spec.output
-    derivative = np.diff(velocity[axis]) / dt
-    if axis == "u":
-        q, r = (columns[name][:-1] * radians for name in ("q", "r"))
-        defect = derivative - (columns["ax"][:-1] - g * np.sin(theta) + r * v - q * w)
-    else:
-        phi = midpoint(columns["phi"] * radians)
-        p = columns["p"][:-1] * radians
-        if axis == "v":
-            r = columns["r"][:-1] * radians
-            defect = derivative - (columns["ay"][:-1] + g * np.cos(theta) * np.sin(phi) + p * w - r * u)
-        else:
-            q = columns["q"][:-1] * radians
-            defect = derivative - (columns["az"][:-1] + g * np.cos(theta) * np.cos(phi) + q * u - p * v)
+    index = "uvw".index(axis)
+    # the body rates from the attitude, not the gyros: a gyro fault then moves its kinematic residual only
+    p, q, r = (columns[name][:-1] * radians for name in KINEMATIC_SENSORS)
+    force = midpoint(columns[("ax", "ay", "az")[index]])
+    rotation = (r * v - q * w, p * w - r * u, q * u - p * v)[index]
+    defect = np.diff(velocity[axis]) / dt - (force + rotation)
+    spin = _EARTH_RATE_RAD_S
+    regressors = np.column_stack(
+        (down[index], -2.0 * spin * cross(north, index), 2.0 * spin * cross(down, index))
+    )
+    return defect, regressors
+
+
+def _velocity_residual(
+    spec: ResidualSpec, columns: Mapping[str, np.ndarray], dt: float, parameters: np.ndarray
+) -> np.ndarray:
+    """:math:`F(q)` of the force-equation defect of one body axis (``kind="velocity"``), ft/s^2."""
+    n = columns[spec.inputs[0]].shape[0]
+    out = np.full(n, np.nan)
+    taps = spec.prefilter(dt)
+    if n < taps.size + 2:
+        return out
+    defect, regressors = _velocity_terms(spec, columns, dt)
     d = spec.d
-    out[d : n - 1 - d] = np.convolve(defect, taps, mode="valid")
+    out[d : n - 1 - d] = np.convolve(defect - regressors @ parameters, taps, mode="valid")
     return out
+
+
+def _fit_force_parameters(
+    specs: Sequence[ResidualSpec], blocks: Sequence[Mapping[str, np.ndarray]], dt: float
+) -> np.ndarray:
+    """Local gravity and the Coriolis coefficients (cos, sin of the latitude) by least squares.
+
+    Every velocity axis' low-passed defect is regressed on its low-passed regressors (each segment's
+    mean removed: accelerometer biases), pooled over axes and records (calm-air records: gusts move the
+    air-relative velocity). JSBSim's gravity at 8000 ft differs from the standard 32.174 ft/s^2 by
+    ~0.4 % (latitude, altitude), which alone leaves ~0.03 ft/s^2 in a 17-deg dive.
+    """
+    xs: list[np.ndarray] = []
+    ys: list[np.ndarray] = []
+    for block in blocks:
+        for spec in specs:
+            defect, regressors = _velocity_terms(spec, block, dt)
+            taps = spec.prefilter(dt)
+            y = np.convolve(defect, taps, mode="valid")
+            x = np.column_stack([np.convolve(regressors[:, i], taps, mode="valid") for i in range(3)])
+            ys.append(y - y.mean())
+            xs.append(x - x.mean(axis=0))
+    x = np.vstack(xs)
+    y = np.concatenate(ys)
+    solution, *_ = np.linalg.lstsq(x, y, rcond=None)
+    return solution
 
 
 class ResidualBank:
@@ -330,14 +377,20 @@ class ResidualBank:
     Attributes
     ----------
     patterns : dict
-        Learned fault patterns (:func:`learn_patterns`): sensor -> {fired set: count}. When a sensor has
-        learned patterns, a fired set names it if it occurred in at least ``min_share`` of that sensor's
-        reference faults; otherwise its structural signature must equal the fired set.
+        Learned fault patterns (:func:`learn_patterns`): sensor -> {fired set: count}. A sensor with
+        learned patterns is a candidate for a fired set that occurred in at least ``min_share`` (5 %) of
+        its reference faults; a sensor without, when its structural signature equals the fired set.
+        :meth:`decide` names the best candidate if it explains the set ``min_ratio`` (5) times better than
+        the runner-up.
     models : list of Transmissibility or None
         After :meth:`fit`, one per residual (``models[i]`` predicts ``specs[i].output``; ``None`` for a
         kinematic residual, which has nothing to identify).
     dt : float or None
         Sample step of the training records.
+    force_parameters : ndarray, shape (3,)
+        Local gravity (ft/s^2) and the Coriolis coefficients (cos, sin of the latitude) of the force
+        equations: identified by :meth:`fit` when the bank has velocity residuals (train it on calm-air
+        flights), default ``[32.174, 0, 0]``.
     """
 
     def __init__(
@@ -361,8 +414,10 @@ class ResidualBank:
         self.regularization = regularization
         self.patterns: dict[str, dict[frozenset[int], int]] = {}
         self.min_share = 0.05
+        self.min_ratio = 5.0
         self.models: list[Transmissibility | None] = []
         self.dt: float | None = None
+        self.force_parameters = np.array([_GRAVITY_FPS2, 0.0, 0.0])
 
     # -- structure -----------------------------------------------------------------------------------
     @property
@@ -431,18 +486,32 @@ class ResidualBank:
         if unknown:
             raise UnknownSignalError(f"among: {unknown} are read by no residual of the bank")
 
-        def explains(sensor: str) -> bool:
-            learned = self.patterns.get(sensor)
-            if learned:
-                return learned.get(indices, 0) >= self.min_share * sum(learned.values())
-            return self.signature_of(sensor) == indices
+        shares = {sensor: self.likelihood(sensor, indices) for sensor in pool}
+        ranked = sorted((s for s in pool if shares[s] >= self.min_share), key=lambda s: -shares[s])
+        return tuple(ranked)
 
-        return tuple(sensor for sensor in pool if explains(sensor))
+    def likelihood(self, sensor: str, fired: Any) -> float:
+        """Share of ``sensor``'s learned reference faults that fired exactly this set (structural: 1 or 0)."""
+        indices = self._fired_indices(fired)
+        learned = self.patterns.get(sensor)
+        if learned:
+            return learned.get(indices, 0) / sum(learned.values())
+        return 1.0 if self.signature_of(sensor) == indices else 0.0
 
     def decide(self, fired: Any, among: Sequence[str] | None = None) -> str:
-        """The faulty sensor named by a fired set, or :data:`UNDETERMINED`."""
+        """The faulty sensor named by a fired set, or :data:`UNDETERMINED`.
+
+        The best-explaining candidate is named when its likelihood (:meth:`likelihood`) is at least
+        :attr:`min_ratio` times that of every other candidate (equal priors: a posterior of at least
+        ``min_ratio / (min_ratio + 1)`` against the runner-up); otherwise the set is undetermined.
+        """
         names = self.candidates(fired, among)
-        return names[0] if len(names) == 1 else UNDETERMINED
+        if not names:
+            return UNDETERMINED
+        if len(names) == 1:
+            return names[0]
+        best, second = (self.likelihood(n, fired) for n in names[:2])
+        return names[0] if best >= self.min_ratio * second else UNDETERMINED
 
     def _fired_indices(self, fired: Any) -> frozenset[int]:
         if isinstance(fired, np.ndarray) and fired.dtype == bool:
@@ -504,6 +573,9 @@ class ResidualBank:
             columns = self.signals(record)
             blocks.append({name: values[first:] for name, values in columns.items()})
         self.dt = dt
+        velocity = [spec for spec in self.specs if spec.kind == "velocity"]
+        if velocity:
+            self.force_parameters = _fit_force_parameters(velocity, blocks, float(dt))
         models: list[Transmissibility | None] = []
         for spec in self.specs:
             if spec.kind != "fir":
@@ -549,7 +621,7 @@ class ResidualBank:
         part = slice(None) if rows is None else rows
         if spec.kind == "velocity":
             columns = {name: np.asarray(signals[name], dtype=float)[part] for name in spec.inputs}
-            return _velocity_residual(spec, columns, float(self.dt))  # type: ignore[arg-type]
+            return _velocity_residual(spec, columns, float(self.dt), self.force_parameters)  # type: ignore[arg-type]
         y = np.asarray(signals[spec.output], dtype=float)[part]
         if spec.kind == "kinematic":
             taps = spec.prefilter(float(self.dt))  # type: ignore[arg-type]
@@ -831,5 +903,5 @@ def isolate(
         joined = (values[alarm:stop] > ratio * limits[None, :]).any(axis=0)
     fired = tuple(name for name, flag in zip(bank.names, joined, strict=True) if flag)
     names = bank.candidates(joined, among)
-    sensor = names[0] if len(names) == 1 else UNDETERMINED
+    sensor = bank.decide(joined, among)
     return IsolationResult(alarm, fired, sensor, names, stop - 1)

@@ -193,15 +193,17 @@ class AerofdiMethod:
     def latency(self) -> int:
         return self.bank.latency
 
-    def fit(self, training: dict[int, Sequence[dict[str, np.ndarray]]]) -> AerofdiMethod:
-        """Fit the bank on every training flight and one detector (whiteners) per threshold group.
+    def fit(
+        self, training: dict[int, Sequence[dict[str, np.ndarray]]], calm: Sequence[dict[str, np.ndarray]]
+    ) -> AerofdiMethod:
+        """Fit the bank on the calm-air training flights and one detector (whiteners) per threshold group.
 
         ``training`` maps a group to its training flights: the whiteners of a group learn the residual
-        spectra of its conditions (in turbulence the force-equation residuals are gust-driven).
+        spectra of its conditions (in turbulence the force-equation residuals are gust-driven). The bank's
+        force-equation parameters (local gravity, Coriolis) come from ``calm`` (gusts would bias them).
         """
-        flights = [measured for group in training.values() for measured in group]
-        dt = float(np.median(np.diff(flights[0]["t"])))
-        self.bank.fit(flights, skip_s=self.monitor_from * dt)
+        dt = float(np.median(np.diff(calm[0]["t"])))
+        self.bank.fit(calm, skip_s=self.monitor_from * dt)
         for group, measured_flights in training.items():
             residuals = []
             for measured in measured_flights:

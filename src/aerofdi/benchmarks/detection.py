@@ -418,7 +418,8 @@ def run_detection_benchmark(
         group_training = [_group_training(training, keys) for keys in groups]
         measured = {s.name: noise.measure(_flights.load_clean(folder, s), seed_of(s)) for s in training}
         aerofdi = AerofdiMethod().fit(
-            {g: [measured[s.name] for s in specs] for g, specs in enumerate(group_training)}
+            {g: [measured[s.name] for s in specs] for g, specs in enumerate(group_training)},
+            [measured[s.name] for s in training if s.description["turbulence"] == "none"],
         )
         del measured
         methods = [paper1, aerofdi]
