@@ -313,6 +313,9 @@ def plot(result: dict[str, Any], path: Path) -> None:
                 p95 = None if case is None else case["delay_p95_s"]
                 median.append(np.nan if value is None else value)
                 upper.append(0.0 if value is None or p95 is None else p95 - value)
+            for xi, value in zip(x, median, strict=True):
+                if np.isnan(value):
+                    left.text(xi, 0.6, "not detected", rotation=90, ha="center", va="bottom", fontsize=6)
             left.bar(
                 x,
                 median,
@@ -328,6 +331,7 @@ def plot(result: dict[str, Any], path: Path) -> None:
     left.set_xticks(np.arange(len(settings)), [f"{e}\n{t}" for e, t in settings])
     left.set_ylabel("delay (s): median, bar to p95")
     left.set_yscale("log")
+    left.set_ylim(0.5, 60.0)
     left.set_title("drift 0.05 deg/s$^2$ on p, q, r")
     left.legend(fontsize=7, ncol=2)
     kinds = sorted({c["fault"] for c in methods["aerofdi"]["cases"]})
@@ -351,8 +355,8 @@ def plot(result: dict[str, Any], path: Path) -> None:
         )
     right.set_xticks(np.arange(len(kinds)), kinds, rotation=30, ha="right")
     right.set_ylim(0, 1.05)
-    right.set_ylabel("detected fraction (mean over sensors, magnitudes, settings)")
-    right.set_title("every fault kind")
+    right.set_ylabel("detected fraction")
+    right.set_title("every fault kind (mean over sensors, magnitudes, settings)", fontsize=10)
     right.legend(fontsize=8)
     figure.tight_layout()
     with atomic_path(path, error=FlightFileError) as target:
