@@ -63,6 +63,10 @@ def test_learned_patterns_override_the_structural_signature() -> None:
     bank.patterns["phi"] = {frozenset({0, 4}): 20, frozenset({0}): 10}  # as in turbulence
     assert bank.decide({0}) == UNDETERMINED  # likelihoods 1 and 1/3: not 5 times apart
     assert bank.decide({1}) == "q"  # a sensor without patterns: its structural signature
+    assert bank.decide({4}) == "ay"  # structurally only a_y fires v_dot alone ...
+    bank.patterns.update(ay={}, beta={})  # ... but in turbulence neither's reference faults fired
+    assert bank.decide({4}) == UNDETERMINED  # possible for both, evidence for neither
+    assert set(bank.candidates({4})) == {"ay", "beta"}
 
 
 def _known_system(seed: int, n: int = 30_000) -> dict[str, np.ndarray]:

@@ -491,11 +491,19 @@ class ResidualBank:
         return tuple(ranked)
 
     def likelihood(self, sensor: str, fired: Any) -> float:
-        """Share of ``sensor``'s learned reference faults that fired exactly this set (structural: 1 or 0)."""
+        """How well a fault on ``sensor`` explains the fired set.
+
+        With learned patterns: the share of its reference faults that fired exactly this set. Learned
+        but never fired (its reference faults went undetected, e.g. an air angle in turbulence):
+        :attr:`min_share` if the set lies within its structural signature — possible, not evidence.
+        Not learned at all: 1 if the set is its structural signature, else 0.
+        """
         indices = self._fired_indices(fired)
         learned = self.patterns.get(sensor)
         if learned:
             return learned.get(indices, 0) / sum(learned.values())
+        if learned is not None and sensor in self.patterns:
+            return self.min_share if indices and indices <= self.signature_of(sensor) else 0.0
         return 1.0 if self.signature_of(sensor) == indices else 0.0
 
     def decide(self, fired: Any, among: Sequence[str] | None = None) -> str:
