@@ -459,14 +459,18 @@ def _read_model(path: Path) -> Any:
     return read_linear_model(path)
 
 
+# Options shared by 'reconstruct' and 'diagnose' (paper 2's reconstruction settings).
+_SYSTEM_OPTION = typer.Option(..., "--system", help="Discrete linear model from 'aerofdi linearize' (*.npz).")
+_WINDOW_OPTION = typer.Option(20, "--r", help="Window length minus one (paper 2: 20).")
+_DELAY_OPTION = typer.Option(2, "--l", help="Reconstruction delay l (paper 2: 2).")
+
+
 @app.command("reconstruct")
 def reconstruct_command(
     flight: Path = typer.Argument(..., help="Flight record with the model's output columns."),
-    system: Path = typer.Option(
-        ..., "--system", help="Discrete linear model from 'aerofdi linearize' (*.npz)."
-    ),
-    r: int = typer.Option(20, "--r", help="Window length minus one (paper 2: 20)."),
-    l: int = typer.Option(2, "--l", help="Reconstruction delay l (paper 2: 2)."),
+    system: Path = _SYSTEM_OPTION,
+    r: int = _WINDOW_OPTION,
+    l: int = _DELAY_OPTION,
     position: str = typer.Option(
         "auto", "--position", help="Window position kept: auto, latest, earliest, mean or an integer."
     ),
@@ -497,11 +501,9 @@ def reconstruct_command(
 @app.command("diagnose")
 def diagnose_command(
     flight: Path = typer.Argument(..., help="Flight record with *_cmd, *_link and the model's outputs."),
-    system: Path = typer.Option(
-        ..., "--system", help="Discrete linear model from 'aerofdi linearize' (*.npz)."
-    ),
-    r: int = typer.Option(20, "--r", help="Window length minus one."),
-    l: int = typer.Option(2, "--l", help="Reconstruction delay."),
+    system: Path = _SYSTEM_OPTION,
+    r: int = _WINDOW_OPTION,
+    l: int = _DELAY_OPTION,
     healthy: str | None = typer.Option(
         "0:10",
         "--healthy",

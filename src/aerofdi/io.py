@@ -287,7 +287,7 @@ def write_linear_model(path: str | os.PathLike[str], model: Any) -> Path:
     aerofdi.errors.ModelFileError
         Not a LinearModel, missing folder or a failed write.
     """
-    from aerofdi.sim.linearize import LinearModel
+    from aerofdi.sim.linearize import LABEL_FIELDS, LinearModel
 
     if not isinstance(model, LinearModel):
         raise ModelFileError(f"model: expected a LinearModel, got {type(model).__name__}")
@@ -302,7 +302,7 @@ def write_linear_model(path: str | os.PathLike[str], model: Any) -> Path:
         "dt": np.array(math.nan if model.dt is None else model.dt),
         "trim": np.array(_metadata_json(model.trim)),
     }
-    for name in ("state_names", "input_names", "output_names", "state_units", "input_units", "output_units"):
+    for name in LABEL_FIELDS:
         arrays[name] = np.array(list(getattr(model, name)), dtype=str)
     try:
         with atomic_path(target, ModelFileError) as temporary, open(temporary, "wb") as handle:
@@ -322,7 +322,7 @@ def read_linear_model(path: str | os.PathLike[str]) -> Any:
     aerofdi.errors.ModelFileError
         Missing, unreadable or not an aerofdi linear-model file.
     """
-    from aerofdi.sim.linearize import LinearModel
+    from aerofdi.sim.linearize import LABEL_FIELDS, LinearModel
 
     source = Path(path)
     if not source.is_file():
@@ -332,17 +332,7 @@ def read_linear_model(path: str | os.PathLike[str]) -> Any:
             if "format" not in data or str(data["format"]) != _LINEAR_FORMAT:
                 raise ModelFileError(f"path: {str(source)!r} is not an aerofdi linear model file")
             dt = float(data["dt"])
-            names = {
-                key: tuple(str(v) for v in data[key]) if key in data else ()
-                for key in (
-                    "state_names",
-                    "input_names",
-                    "output_names",
-                    "state_units",
-                    "input_units",
-                    "output_units",
-                )
-            }
+            names = {key: tuple(str(v) for v in data[key]) if key in data else () for key in LABEL_FIELDS}
             return LinearModel(
                 A=data["A"],
                 B=data["B"],

@@ -61,6 +61,7 @@ from typing import Any
 
 import numpy as np
 
+from aerofdi._columns import column, time_base
 from aerofdi._validate import as_float_array, as_int, as_positive_float
 from aerofdi.detection import Threshold
 from aerofdi.errors import (
@@ -247,27 +248,6 @@ AIR_ANGLE_FIR: tuple[ResidualSpec, ...] = (
     ResidualSpec("beta", (*KINEMATIC_SENSORS, "ay", "phi", "theta", "vt_kt"), r=300, d=25),
     ResidualSpec("alpha", (*KINEMATIC_SENSORS, "az", "ax", "phi", "theta", "vt_kt", "h_rate"), r=50, d=25),
 )
-
-
-def _column(record: Any, name: str) -> np.ndarray:
-    try:
-        values = np.asarray(record[name], dtype=float)
-    except (KeyError, IndexError):
-        raise UnknownSignalError(f"record: has no column {name!r}") from None
-    if values.ndim != 1:
-        raise ShapeError(f"record: column {name!r} must be 1-D, got shape {values.shape}")
-    return values
-
-
-def _record_dt(record: Any) -> tuple[np.ndarray, float]:
-    t = _column(record, "t")
-    if t.size < 3 or not np.all(np.isfinite(t)):
-        raise InsufficientDataError("record: column 't' needs at least 3 finite samples")
-    steps = np.diff(t)
-    dt = float(np.median(steps))
-    if not dt > 0 or np.max(np.abs(steps - dt)) > 1e-6 * max(dt, 1.0):
-        raise InputValueError("record: 't' is not uniform and increasing")
-    return t, dt
 
 
 def _velocity_terms(
@@ -545,9 +525,9 @@ class ResidualBank:
         record : pandas.DataFrame or mapping
             Column ``t`` (uniform) and the measured sensors the bank reads.
         """
-        _, dt = _record_dt(record)
+        _, dt = time_base(record, "record")
         derived = [name for name in self.columns if name in _DERIVED]
-        out = {name: _column(record, name) for name in self.columns if name not in _DERIVED}
+        out = {name: column(record, name, finite=False) for name in self.columns if name not in _DERIVED}
         if derived:
             out.update(derived_columns(record, derived, dt, method=DIFFERENCE_METHOD))
         return out
@@ -573,7 +553,7 @@ class ResidualBank:
         blocks = []
         dt = None
         for record in records:
-            _, step = _record_dt(record)
+            _, step = time_base(record, "record")
             if dt is not None and abs(step - dt) > 1e-9 * dt:
                 raise InputValueError(f"records: sample steps differ ({dt:g} and {step:g} s)")
             dt = step

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 
 from aerofdi._atomic import atomic_write_text
+from aerofdi._json import jsonable
 from aerofdi._validate import as_int, as_positive_float
 from aerofdi.benchmarks import _flights, _report
 from aerofdi.benchmarks._cases import FAULT_KINDS, SensorScale, fault_cases
@@ -176,11 +177,7 @@ class DetectionBenchmarkSettings:
         return cls(**values)
 
     def to_dict(self) -> dict[str, Any]:
-        data = asdict(self)
-        for key, value in data.items():
-            if isinstance(value, tuple):
-                data[key] = list(value)
-        return data
+        return jsonable(asdict(self))
 
 
 # --------------------------------------------------------------------------------------------------

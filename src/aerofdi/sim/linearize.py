@@ -60,6 +60,10 @@ _INPUTS = {"DaCmd": "da", "DeCmd": "de", "DrCmd": "dr", "ThtlCmd": "thr"}
 OUTPUTS = ("u", "v", "w", "vt_kt")
 
 
+#: The :class:`LinearModel` fields that name or give units of states, inputs and outputs.
+LABEL_FIELDS = ("state_names", "input_names", "output_names", "state_units", "input_units", "output_units")
+
+
 @dataclass(frozen=True)
 class LinearModel:
     """A state-space model ``x' = A x + B u, y = C x + D u`` (``dt=None``) or its discretization.
@@ -113,14 +117,7 @@ class LinearModel:
         object.__setattr__(self, "D", D)
         if self.dt is not None:
             object.__setattr__(self, "dt", as_positive_float("dt", self.dt))
-        for name in (
-            "state_names",
-            "input_names",
-            "output_names",
-            "state_units",
-            "input_units",
-            "output_units",
-        ):
+        for name in LABEL_FIELDS:
             object.__setattr__(self, name, tuple(getattr(self, name)))
 
     @property

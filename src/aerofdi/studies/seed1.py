@@ -60,6 +60,7 @@ from typing import Any
 
 import numpy as np
 
+from aerofdi._json import jsonable
 from aerofdi._validate import as_int, as_positive_float
 from aerofdi.detection import Threshold, calibrate_threshold, evaluate_detection
 from aerofdi.errors import ConfigurationError, InputValueError
@@ -247,11 +248,7 @@ class Seed1Settings:
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready settings."""
-        data = asdict(self)
-        for key, value in data.items():
-            if isinstance(value, tuple):
-                data[key] = list(value)
-        return data
+        return jsonable(asdict(self))
 
 
 # --------------------------------------------------------------------------------------------------
