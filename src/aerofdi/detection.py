@@ -26,7 +26,7 @@ alarm at or after the fault onset; alarm episodes that start before the onset ar
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -92,9 +92,50 @@ class Threshold:
         }
 
     @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> Threshold:
+        """Inverse of :meth:`to_dict` (floats written by ``json.dumps`` round-trip exactly).
+
+        Raises
+        ------
+        InputValueError
+            ``data`` is not such a description (the message says which field is wrong).
+        """
+        if not isinstance(data, Mapping):
+            raise InputValueError(f"data: expected a threshold description, got {type(data).__name__}")
+        missing = [key for key in ("value", "method") if key not in data]
+        if missing:
+            raise InputValueError(f"data: a threshold needs {', '.join(missing)}")
+        method = data["method"]
+        if method not in (*_METHODS, "given"):
+            raise InputValueError(f"data: unknown threshold method {method!r}")
+        value = _finite_number("value", data["value"])
+        far = data.get("far_per_hour")
+        parameters = data.get("parameters", {})
+        if not isinstance(parameters, Mapping):
+            raise InputValueError("data: parameters must be an object")
+        return cls(
+            value=value,
+            method=str(method),
+            far_per_hour=None if far is None else as_positive_float("far_per_hour", far),
+            healthy_hours=_finite_number("healthy_hours", data.get("healthy_hours", 0.0)),
+            segments=as_int("segments", data.get("segments", 0), minimum=0),
+            segment_s=_finite_number("segment_s", data.get("segment_s", 0.0)),
+            parameters={str(k): _finite_number(f"parameters.{k}", v) for k, v in parameters.items()},
+        )
+
+    @classmethod
     def given(cls, value: float) -> Threshold:
         """A threshold fixed by the user."""
         return cls(value=as_positive_float("value", value, allow_zero=True), method="given")
+
+
+def _finite_number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, int | float | np.integer | np.floating):
+        raise InputValueError(f"{name}: expected a number, got {value!r}")
+    number = float(value)
+    if not np.isfinite(number):
+        raise InputValueError(f"{name}: expected a finite number, got {value!r}")
+    return number
 
 
 def _as_records(statistics: np.ndarray | Sequence[np.ndarray], name: str) -> list[np.ndarray]:

@@ -200,6 +200,33 @@ class ResidualSpec:
         else:
             object.__setattr__(self, "r", as_int("r", self.r, minimum=0))
 
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description (:meth:`from_dict` is its inverse)."""
+        return {
+            "output": self.output,
+            "inputs": list(self.inputs),
+            "r": self.r,
+            "d": self.d,
+            "kind": self.kind,
+            "cutoff_hz": self.cutoff_hz,
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ResidualSpec:
+        """Inverse of :meth:`to_dict` (checked like the constructor)."""
+        content = _mapping("data", data, ("output", "inputs", "r", "d", "kind", "cutoff_hz"))
+        inputs = content["inputs"]
+        if not isinstance(inputs, list | tuple) or not all(isinstance(name, str) for name in inputs):
+            raise ConfigurationError(f"inputs: expected a list of signal names, got {inputs!r}")
+        return cls(
+            content["output"],
+            tuple(inputs),
+            r=content["r"],
+            d=content["d"],
+            kind=content["kind"],
+            cutoff_hz=content["cutoff_hz"],
+        )
+
     @property
     def name(self) -> str:
         """The residual's name: its pseudo-output (``"<axis>_dot"`` for a velocity residual)."""
@@ -248,6 +275,40 @@ AIR_ANGLE_FIR: tuple[ResidualSpec, ...] = (
     ResidualSpec("beta", (*KINEMATIC_SENSORS, "ay", "phi", "theta", "vt_kt"), r=300, d=25),
     ResidualSpec("alpha", (*KINEMATIC_SENSORS, "az", "ax", "phi", "theta", "vt_kt", "h_rate"), r=50, d=25),
 )
+
+
+def _mapping(name: str, value: Any, keys: Sequence[str]) -> Mapping[str, Any]:
+    """A description read by a ``from_dict``: a mapping holding ``keys``."""
+    if not isinstance(value, Mapping):
+        raise ConfigurationError(f"{name}: expected an object, got {type(value).__name__}")
+    missing = [key for key in keys if key not in value]
+    if missing:
+        raise ConfigurationError(f"{name}: missing {', '.join(missing)}")
+    return value
+
+
+def _model_from_dict(spec: ResidualSpec, content: Any) -> Transmissibility | None:
+    """A bank's FIR model from :meth:`Transmissibility.to_dict` (``None`` for exact residuals)."""
+    if spec.kind != "fir":
+        if content is not None:
+            raise ConfigurationError(f"models: the {spec.kind} residual {spec.name!r} has no model")
+        return None
+    if not isinstance(content, Mapping):
+        raise ConfigurationError(f"models: the FIR residual {spec.name!r} needs its fitted model")
+    try:
+        model = Transmissibility._from_dict(dict(content))
+    except KeyError as exc:
+        raise ConfigurationError(f"models: the model of {spec.name!r} lacks {exc}") from None
+    except (TypeError, ValueError) as exc:
+        raise ConfigurationError(f"models: the model of {spec.name!r} is corrupt ({exc})") from None
+    if model.input_names != list(spec.inputs) or model.output_names != [spec.output]:
+        raise ConfigurationError(
+            f"models: the model of {spec.name!r} maps {model.input_names} -> {model.output_names}, "
+            f"the spec {list(spec.inputs)} -> {[spec.output]}"
+        )
+    if (model.r, model.d) != (spec.r, spec.d):
+        raise ConfigurationError(f"models: the model of {spec.name!r} has other lags than its spec")
+    return model
 
 
 def _velocity_terms(
@@ -620,6 +681,87 @@ class ResidualBank:
             return out
         u = np.column_stack([np.asarray(signals[name], dtype=float)[part] for name in spec.inputs])
         return models[index].residual(u, y[:, None])[:, 0]  # type: ignore[union-attr]
+
+    # -- persistence ---------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """Complete JSON-ready description: specs, fitted constants and models, learned patterns.
+
+        The patterns are written per sensor as ``[{"fired": [residual names], "count": n}, ...]`` (a
+        sensor learned with no detected reference fault keeps an empty list, which differs from an
+        unlearned sensor: :meth:`likelihood`). :meth:`from_dict` rebuilds the same bank; every float
+        round-trips exactly through ``json.dumps``/``json.loads``.
+        """
+        names = self.names
+        return {
+            "specs": [spec.to_dict() for spec in self.specs],
+            "detrend": self.detrend,
+            "regularization": self.regularization,
+            "min_share": self.min_share,
+            "min_ratio": self.min_ratio,
+            "dt": self.dt,
+            "force_parameters": [float(v) for v in self.force_parameters],
+            "models": [None if model is None else model.to_dict() for model in self.models],
+            "patterns": {
+                sensor: [
+                    {"fired": [names[i] for i in sorted(fired)], "count": int(count)}
+                    for fired, count in counts.items()
+                ]
+                for sensor, counts in self.patterns.items()
+            },
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ResidualBank:
+        """Inverse of :meth:`to_dict`.
+
+        Raises
+        ------
+        InputValueError
+            Not a bank description, or an inconsistent one (models for other residuals, patterns naming
+            sensors or residuals the bank does not have); the message says which field.
+        """
+        content = _mapping("data", data, ("specs", "force_parameters", "models", "patterns"))
+        specs = content["specs"]
+        if not isinstance(specs, list):
+            raise ConfigurationError("specs: expected a list of residual descriptions")
+        bank = cls(
+            [ResidualSpec.from_dict(spec) for spec in specs],
+            detrend=content.get("detrend", "mean"),
+            regularization=content.get("regularization"),
+        )
+        bank.min_share = as_positive_float("min_share", content.get("min_share", bank.min_share))
+        bank.min_ratio = as_positive_float("min_ratio", content.get("min_ratio", bank.min_ratio))
+        dt = content.get("dt")
+        bank.dt = None if dt is None else as_positive_float("dt", dt)
+        force = as_float_array("force_parameters", content["force_parameters"], ndim=1)
+        if force.shape != (3,):
+            raise ShapeError(f"force_parameters: expected 3 values, got {force.size}")
+        bank.force_parameters = force
+        models = content["models"]
+        if not isinstance(models, list) or (models and len(models) != len(bank.specs)):
+            raise ShapeError(f"models: expected none or {len(bank.specs)} entries")
+        bank.models = [_model_from_dict(spec, model) for spec, model in zip(bank.specs, models, strict=False)]
+        if bank.models and bank.dt is None:
+            raise ConfigurationError("dt: a fitted bank needs its sample step")
+        patterns = content["patterns"]
+        if not isinstance(patterns, Mapping):
+            raise ConfigurationError("patterns: expected an object of sensor -> list of fired sets")
+        learned: dict[str, dict[frozenset[int], int]] = {}
+        for sensor, entries in patterns.items():
+            if sensor not in bank.sensors:
+                raise UnknownSignalError(f"patterns: {sensor!r} is read by no residual of the bank")
+            if not isinstance(entries, list):
+                raise ConfigurationError(f"patterns: the entry of {sensor!r} is not a list")
+            counts: dict[frozenset[int], int] = {}
+            for entry in entries:
+                item = _mapping(f"patterns.{sensor}", entry, ("fired", "count"))
+                fired = bank._fired_indices(item["fired"])
+                if fired in counts:
+                    raise ConfigurationError(f"patterns: {sensor!r} lists the set {item['fired']} twice")
+                counts[fired] = as_int("count", item["count"], minimum=1)
+            learned[str(sensor)] = counts
+        bank.patterns = learned
+        return bank
 
     def describe(self) -> list[dict[str, Any]]:
         """JSON-ready description of every residual (inputs, support, lags, signature)."""

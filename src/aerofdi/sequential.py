@@ -47,7 +47,7 @@ Examples
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -111,6 +111,16 @@ def _block(name: str, value: Any) -> np.ndarray:
     if np.isinf(array).any():
         raise NonFiniteError(f"{name}: contains infinity (NaN marks a missing sample)")
     return array
+
+
+def _mapping(name: str, value: Any, keys: Sequence[str]) -> Mapping[str, Any]:
+    """A description read by a ``from_dict``: a mapping holding ``keys``."""
+    if not isinstance(value, Mapping):
+        raise InputValueError(f"{name}: expected an object, got {type(value).__name__}")
+    missing = [key for key in keys if key not in value]
+    if missing:
+        raise InputValueError(f"{name}: missing {', '.join(missing)}")
+    return value
 
 
 def _missing_in_window(missing: np.ndarray, width: int) -> np.ndarray:
@@ -306,13 +316,34 @@ class ARWhitener:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description."""
+        """JSON-ready description (the filter itself: :meth:`from_dict` rebuilds it exactly)."""
         return {
             "order": self.order,
             "coefficients": self.coefficients.tolist(),
             "sigma": self.sigma,
             "samples": self.samples,
         }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> ARWhitener:
+        """Inverse of :meth:`to_dict`.
+
+        Raises
+        ------
+        InputValueError
+            Not a whitener description, or ``order`` disagrees with the coefficients.
+        """
+        content = _mapping("data", data, ("coefficients", "sigma"))
+        whitener = cls(
+            np.asarray(content["coefficients"], dtype=float),
+            content["sigma"],
+            as_int("samples", content.get("samples", 0), minimum=0),
+        )
+        if "order" in content and content["order"] != whitener.order:
+            raise InputValueError(
+                f"data: order {content['order']!r} disagrees with {whitener.coefficients.size} coefficients"
+            )
+        return whitener
 
 
 # --------------------------------------------------------------------------------------------------
@@ -388,6 +419,27 @@ class MatchedFilterBank:
                     raise NotExcitedError(f"windows: the {shape} template of length {length} vanishes")
                 templates[(shape, length)] = template / norm
         object.__setattr__(self, "templates", templates)
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready description; the templates are rebuilt from it (:meth:`from_dict`)."""
+        return {
+            "windows": list(self.windows),
+            "shapes": list(self.shapes),
+            "mean_window": self.mean_window,
+            "whitener": None if self.whitener is None else self.whitener.to_dict(),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> MatchedFilterBank:
+        """Inverse of :meth:`to_dict` (the same templates, bit for bit: they are recomputed alike)."""
+        content = _mapping("data", data, ("windows", "shapes"))
+        whitener = content.get("whitener")
+        return cls(
+            tuple(content["windows"]),
+            tuple(content["shapes"]),
+            None if whitener is None else ARWhitener.from_dict(whitener),
+            content.get("mean_window"),
+        )
 
     @property
     def keys(self) -> list[tuple[str, int]]:
@@ -736,8 +788,8 @@ class SequentialDetector:
             out[:, column] = scipy.signal.oaconvolve(z, template[::-1])[: x.shape[0]]
         return out
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON-ready description (whiteners, windows, shapes, mean window)."""
+    def describe(self) -> dict[str, Any]:
+        """Short JSON-ready summary (names, mean window, windows, shapes, whiteners' order and sigma)."""
         return {
             "names": list(self.names),
             "mean_window": self.mean_window,
@@ -745,6 +797,64 @@ class SequentialDetector:
             "shapes": list(self.banks[0].shapes),
             "whiteners": [{"order": w.order, "sigma": w.sigma, "samples": w.samples} for w in self.whiteners],
         }
+
+    def to_dict(self) -> dict[str, Any]:
+        """Complete JSON-ready description: :meth:`from_dict` rebuilds the same detector.
+
+        Per channel its whitener (:meth:`ARWhitener.to_dict`) and the windows and shapes of its matched
+        filters, which pass through that whitener and the detector's running mean (as :meth:`fit` builds
+        them).
+
+        Raises
+        ------
+        ConfigurationError
+            A channel's matched filters do not use the channel's whitener or the detector's running mean
+            (not a detector :meth:`fit` builds; it has no such description).
+        """
+        for c, (whitener, bank) in enumerate(zip(self.whiteners, self.banks, strict=True)):
+            if bank.whitener is not whitener and not (
+                bank.whitener is not None
+                and np.array_equal(bank.whitener.coefficients, whitener.coefficients)
+                and bank.whitener.sigma == whitener.sigma
+            ):
+                raise ConfigurationError(f"banks: channel {c}'s matched filters use another whitener")
+            if bank.mean_window != self.mean_window:
+                raise ConfigurationError(f"banks: channel {c}'s matched filters use another running mean")
+        return {
+            "names": list(self.names),
+            "mean_window": self.mean_window,
+            "channels": [
+                {"whitener": w.to_dict(), "windows": list(b.windows), "shapes": list(b.shapes)}
+                for w, b in zip(self.whiteners, self.banks, strict=True)
+            ],
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> SequentialDetector:
+        """Inverse of :meth:`to_dict` (same whiteners, same templates: identical statistics).
+
+        Raises
+        ------
+        InputValueError
+            Not a detector description (the message says which field is wrong).
+        """
+        content = _mapping("data", data, ("names", "mean_window", "channels"))
+        channels = content["channels"]
+        names = content["names"]
+        if not isinstance(channels, list) or not channels:
+            raise InputValueError("data: channels must be a non-empty list")
+        if not isinstance(names, list) or len(names) != len(channels):
+            raise InputValueError(f"data: expected {len(channels)} channel names, got {names!r}")
+        window = content["mean_window"]
+        window = None if window is None else as_int("mean_window", window, minimum=1)
+        whiteners = []
+        banks = []
+        for index, channel in enumerate(channels):
+            entry = _mapping(f"data.channels[{index}]", channel, ("whitener", "windows", "shapes"))
+            whitener = ARWhitener.from_dict(entry["whitener"])
+            whiteners.append(whitener)
+            banks.append(MatchedFilterBank(tuple(entry["windows"]), tuple(entry["shapes"]), whitener, window))
+        return cls(tuple(whiteners), tuple(banks), window, tuple(str(n) for n in names))
 
 
 def calibrate_thresholds(
@@ -755,6 +865,7 @@ def calibrate_thresholds(
     method: str = "gumbel",
     split: bool = True,
     margin: float = 1.2,
+    segment_s: float | None = None,
 ) -> list[Threshold]:
     """One threshold per channel from healthy statistics, for a false-alarm rate per flight hour.
 
@@ -776,6 +887,9 @@ def calibrate_thresholds(
         Split the rate over the channels (default) or give each channel the full rate.
     margin : float
         Factor over the largest healthy maximum for ``method="margin"``.
+    segment_s : float, optional
+        Segment length of the maxima (default: the shortest record, one maximum per flight); e.g. the
+        flight length when ``statistics`` are already block maxima and ``dt`` the block length.
 
     Returns
     -------
@@ -790,6 +904,8 @@ def calibrate_thresholds(
         raise ShapeError("statistics: every block needs the same number of channels")
     rate = as_positive_float("far_per_hour", far_per_hour) / (channels if split else 1)
     return [
-        calibrate_threshold([b[:, c] for b in blocks], dt, rate, method=method, margin=margin)
+        calibrate_threshold(
+            [b[:, c] for b in blocks], dt, rate, method=method, margin=margin, segment_s=segment_s
+        )
         for c in range(channels)
     ]

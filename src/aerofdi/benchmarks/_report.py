@@ -126,7 +126,7 @@ def scenario_block(
                 "statistic": "per residual: 30-s running mean removed, AR(150) prewhitening (Yule-Walker on "
                 "the training flights' residuals), step and ramp matched filters over windows "
                 f"{list(aerofdi.windows)} samples, max |z|",
-                "detector": None if detector is None else detector.to_dict(),
+                "detector": None if detector is None else detector.describe(),
                 "threshold": f"per residual, Gumbel law of per-flight maxima at "
                 f"{settings.far_per_hour:g}/{len(aerofdi.bank.names)} false alarms per flight hour "
                 "(union bound: the bank's rate is at most the target), from the calibration flights of "
