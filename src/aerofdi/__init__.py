@@ -30,6 +30,7 @@ from aerofdi.isolation import (
     learn_patterns,
     monitor_state,
 )
+from aerofdi.isolation_monitor import IsolationMonitor, IsolationReport
 from aerofdi.kinematics import body_rates_from_euler, euler_angle_rates
 from aerofdi.laurent import laurent_coefficients
 from aerofdi.lti import (
@@ -127,6 +128,8 @@ __all__ += [  # issue 7: isolation bank, sequential tests, errors-in-variables f
     "monitor_state",
     "remove_running_mean",
 ]
+
+__all__ += ["IsolationMonitor", "IsolationReport"]  # trained isolation monitor in a file
 
 # aerofdi.sim (JSBSim) and aerofdi.io (pandas) load on first use, so ``import aerofdi`` stays light.
 _LAZY = {

@@ -20,6 +20,7 @@ from __future__ import annotations
 __all__ = [
     "AerofdiError",
     "AerofdiWarning",
+    "CalibrationWarning",
     "ConfigurationError",
     "ExcitationWarning",
     "FlightFileError",
@@ -119,3 +120,7 @@ class UnitCircleZeroWarning(AerofdiWarning):
 
 class ExcitationWarning(AerofdiWarning):
     """Training data excite the model poorly: it will not hold on other manoeuvres."""
+
+
+class CalibrationWarning(AerofdiWarning):
+    """Too few healthy calibration flights for the requested false-alarm rate to be trusted."""

@@ -1,0 +1,1029 @@
+"""A trained isolation monitor in a file: fit it on your own flights, keep it, run it on a new flight.
+
+:class:`IsolationMonitor` packages the chain of :mod:`aerofdi.isolation` and :mod:`aerofdi.sequential`
+that the detection benchmark (``aerofdi bench detection``) measures, as one object fitted on flight
+records (``aerofdi.read_flight``: columns ``t p q r phi theta psi vt_kt alpha beta ax ay az``):
+
+1. **bank** (:class:`aerofdi.ResidualBank`, default :data:`aerofdi.isolation.DEFAULT_BANK`): the exact
+   kinematic and force-equation residuals, with local gravity and the Coriolis coefficients fitted by
+   least squares on calm-air flights (``calm_records``, default the training flights);
+2. **detector** (:class:`aerofdi.SequentialDetector`): per residual, running-mean removal, Yule-Walker
+   AR prewhitening fitted on the training flights' residuals, step and ramp matched filters with
+   unknown onset (Basseville & Nikiforov, 1993, eq. 2.4.40);
+3. **thresholds**: per residual, the Gumbel law of per-flight maxima of healthy *calibration* flights
+   (:func:`aerofdi.detection.calibrate_threshold`) at ``far_per_hour`` divided by the number of residuals
+   (union bound: the bank's false-alarm rate is at most ``far_per_hour``);
+4. **patterns** (:func:`aerofdi.learn_patterns`): reference faults — a bias of ``reference_bias`` noise
+   stds and a drift of ``reference_drift`` noise stds per second — injected on every sensor of the bank
+   at ``pattern_onsets_s`` of every training flight; the fired sets are counted;
+5. **decision** (:func:`aerofdi.isolate`): the first residual above its threshold is the alarm; the
+   residuals above ``level`` x threshold within ``hold_s`` form the fired set; the sensor whose patterns
+   explain it at least 5 times better than any other is named, else ``"undetermined"``.
+
+The noise std of each sensor (the unit of the reference faults) is estimated from the training flights
+by the median absolute second difference, :math:`\\hat\\sigma = 1.4826\\,\\mathrm{MAD}(\\Delta^2 x) /
+\\sqrt 6` (white noise of std :math:`\\sigma` has :math:`\\mathrm{var}\\,\\Delta^2 n = 6 \\sigma^2`; the
+aircraft's motion adds little to a second difference at 100 Hz), unless ``reference_scales`` gives it.
+
+**Trust of the false-alarm rate.** A Gumbel threshold extrapolates from ``n`` per-flight maxima to an
+exceedance probability ``p`` per flight far below ``1/n``. With maximum-likelihood estimates the
+threshold's standard error is :math:`\\sigma_G \\sqrt{(1.1087 + 0.5140 y + 0.6079 y^2)/n}`,
+:math:`y = -\\ln(-\\ln(1-p))` (the asymptotic variance of the Gumbel quantile; Kite, *Frequency and Risk
+Analyses in Hydrology*, 1977, Ch. 8), and since the Gumbel tail falls as :math:`e^{-x/\\sigma_G}` the
+false-alarm rate is uncertain by the factor :func:`gumbel_rate_factor` :math:`= \\exp\\sqrt{\\ldots/n}`.
+:meth:`IsolationMonitor.calibrate` warns (:class:`aerofdi.errors.CalibrationWarning`) when it exceeds
+:data:`TRUSTED_RATE_FACTOR` (3): at the default 0.01 false alarms per hour over six residuals that takes
+about 40 calibration flights of 500 s.
+
+The monitor file (:meth:`IsolationMonitor.save`) is JSON: ``format`` ``"aerofdi.isolation_monitor"``,
+``format_version`` 1, ``aerofdi_version``, ``sensors``, ``residuals``, ``dt``, ``settings``,
+``far_per_hour``, ``bank`` (:meth:`aerofdi.ResidualBank.to_dict`: specs, force-equation constants,
+learned patterns), ``detector`` (:meth:`aerofdi.SequentialDetector.to_dict`: every whitener's
+coefficients), ``thresholds`` (:meth:`aerofdi.detection.Threshold.to_dict`), ``reference_scales``,
+``training`` and ``calibration`` (what the fit used). Every float round-trips exactly, so a loaded monitor
+computes the same statistics bit for bit.
+
+Examples
+--------
+>>> import aerofdi as af
+>>> monitor = af.IsolationMonitor()
+>>> monitor.bank.names
+['p', 'q', 'r', 'u_dot', 'v_dot', 'w_dot']
+>>> from aerofdi.isolation_monitor import describe_decision
+>>> describe_decision("q", ("q",)), describe_decision("undetermined", ("phi", "p"))
+('q gyro', 'undetermined between phi and p')
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import math
+import os
+import warnings
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from aerofdi._atomic import atomic_write_text
+from aerofdi._columns import column_names, time_base
+from aerofdi._validate import as_int, as_positive_float
+from aerofdi.detection import Threshold
+from aerofdi.errors import (
+    AerofdiError,
+    CalibrationWarning,
+    ConfigurationError,
+    InputValueError,
+    InsufficientDataError,
+    ModelFileError,
+    NotExcitedError,
+    ShapeError,
+    TimeBaseError,
+    UnknownSignalError,
+)
+from aerofdi.faults import Fault
+from aerofdi.isolation import (
+    DEFAULT_BANK,
+    UNDETERMINED,
+    BankState,
+    ResidualBank,
+    ResidualSpec,
+    fault_statistic,
+    isolate,
+    learn_patterns,
+    monitor_state,
+)
+from aerofdi.sequential import SequentialDetector, calibrate_thresholds
+
+__all__ = [
+    "DEFAULT_WINDOWS_S",
+    "FORMAT_NAME",
+    "FORMAT_VERSION",
+    "TRUSTED_RATE_FACTOR",
+    "FaultOutcome",
+    "IsolationMonitor",
+    "IsolationReport",
+    "describe_decision",
+    "gumbel_rate_factor",
+]
+
+FORMAT_NAME = "aerofdi.isolation_monitor"
+FORMAT_VERSION = 1
+#: Matched-filter window lengths (s): the assumed times since a fault's onset.
+DEFAULT_WINDOWS_S = (0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 12.0)
+#: Largest one-standard-error factor on the false-alarm rate accepted without a CalibrationWarning.
+TRUSTED_RATE_FACTOR = 3.0
+#: Fewest calibration flights (the Gumbel fit needs five maxima).
+MIN_CALIBRATION_FLIGHTS = 5
+#: Monitored seconds a calibration flight must hold after the monitor's warm-up.
+MIN_MONITORED_S = 30.0
+_METHODS = ("gumbel", "quantile", "margin")
+_PATTERN_ONSETS = 3
+_SENSOR_WORDS = {
+    "p": "p gyro",
+    "q": "q gyro",
+    "r": "r gyro",
+    "ax": "ax accelerometer",
+    "ay": "ay accelerometer",
+    "az": "az accelerometer",
+    "phi": "phi (roll angle)",
+    "theta": "theta (pitch angle)",
+    "psi": "psi (heading)",
+    "alpha": "alpha (angle-of-attack vane)",
+    "beta": "beta (sideslip vane)",
+    "vt_kt": "vt_kt (airspeed)",
+}
+
+Progress = Callable[[str, float], None]
+
+
+def gumbel_rate_factor(segments: int, probability: float) -> float:
+    """One-standard-error factor on the false-alarm rate of a Gumbel threshold (module notes).
+
+    :math:`\\exp\\sqrt{(1.1087 + 0.5140 y + 0.6079 y^2) / n}` with :math:`y = -\\ln(-\\ln(1 - p))`: the
+    asymptotic standard error of the maximum-likelihood Gumbel quantile at exceedance probability ``p``
+    from ``n`` maxima, in units of the Gumbel scale, turned into a factor on the exceedance probability
+    (whose tail falls as :math:`e^{-x/\\sigma_G}`).
+
+    Parameters
+    ----------
+    segments : int
+        ``n``, the segment maxima the threshold was fitted on (``Threshold.segments``).
+    probability : float
+        ``p``, the exceedance probability per segment (``Threshold.parameters["segment_probability"]``).
+    """
+    n = as_int("segments", segments, minimum=1)
+    p = as_positive_float("probability", probability)
+    if p >= 1.0:
+        raise InputValueError(f"probability: must be below 1, got {probability}")
+    y = -math.log(-math.log1p(-p))
+    return math.exp(math.sqrt((1.1087 + 0.5140 * y + 0.6079 * y * y) / n))
+
+
+def describe_decision(decision: str | None, candidates: Sequence[str] = ()) -> str:
+    """The decision in plain words: ``"q gyro"``, ``"undetermined between phi and p"``, ``"no alarm"``."""
+    if decision is None:
+        return "no alarm"
+    if decision != UNDETERMINED:
+        return _SENSOR_WORDS.get(decision, decision)
+    names = [str(name) for name in candidates]
+    if not names:
+        return "undetermined (no sensor explains the fired residuals)"
+    listed = names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+    return f"undetermined between {listed}"
+
+
+@dataclass(frozen=True)
+class FaultOutcome:
+    """A fault injected on a healthy flight (:meth:`IsolationMonitor.evaluate_fault`).
+
+    Attributes
+    ----------
+    delay_s : float or None
+        Alarm time minus onset (``None``: no alarm within the horizon).
+    decision : str or None
+        The named sensor, ``"undetermined"``, or ``None`` without an alarm.
+    fired, candidates : tuple of str
+        As :class:`aerofdi.IsolationResult`.
+    """
+
+    delay_s: float | None
+    decision: str | None
+    fired: tuple[str, ...] = ()
+    candidates: tuple[str, ...] = ()
+
+
+@dataclass(frozen=True)
+class IsolationReport:
+    """The monitor run on one flight (:meth:`IsolationMonitor.evaluate`).
+
+    Times are those of the record's ``t`` column, taken when the monitor *knows* (an alarm on the
+    residual sample ``k`` is raised at ``t_k + latency_s``: the noncausal windows need later samples).
+
+    Attributes
+    ----------
+    t : ndarray, shape (N,)
+        The record's time.
+    statistics : ndarray, shape (N, residuals)
+        Per residual the detector's statistic (whitened units, NaN during the warm-up).
+    names : tuple of str
+        Residual names.
+    thresholds : tuple of float
+        One per residual.
+    maxima : tuple of float or None
+        Largest statistic per residual (``None`` if never defined).
+    residual_first_alarm_s : tuple of float or None
+        Per residual, the first time its statistic exceeds its threshold.
+    first_alarm_s : float or None
+        The first alarm (any residual).
+    fired : tuple of str
+        Residuals above ``level`` x threshold within ``hold_s`` of the first alarm.
+    decision : str or None
+        The faulty sensor named, ``"undetermined"``, or ``None`` without an alarm.
+    candidates : tuple of str
+        Sensors whose learned patterns (or signature) explain the fired set, best first.
+    decision_s : float or None
+        When the decision is made (first alarm + hold).
+    latency_s : float
+        The residuals' look-ahead.
+    monitored_s : float
+        Seconds of the record with a defined statistic.
+    """
+
+    t: np.ndarray
+    statistics: np.ndarray
+    names: tuple[str, ...]
+    thresholds: tuple[float, ...]
+    maxima: tuple[float | None, ...]
+    residual_first_alarm_s: tuple[float | None, ...]
+    first_alarm_s: float | None
+    fired: tuple[str, ...]
+    decision: str | None
+    candidates: tuple[str, ...]
+    decision_s: float | None
+    latency_s: float
+    monitored_s: float
+
+    @property
+    def text(self) -> str:
+        """The decision in plain words (:func:`describe_decision`)."""
+        return describe_decision(self.decision, self.candidates)
+
+    def to_dict(self) -> dict[str, Any]:
+        """``{"first_alarm_s", "fired", "decision", "candidates", "residuals": [{"name", "threshold",
+        "max", "first_alarm_s"}]}`` (JSON-ready; what ``aerofdi isolate --json`` prints)."""
+        return {
+            "first_alarm_s": self.first_alarm_s,
+            "fired": list(self.fired),
+            "decision": self.decision,
+            "candidates": list(self.candidates),
+            "residuals": [
+                {"name": name, "threshold": threshold, "max": maximum, "first_alarm_s": first}
+                for name, threshold, maximum, first in zip(
+                    self.names, self.thresholds, self.maxima, self.residual_first_alarm_s, strict=True
+                )
+            ],
+        }
+
+
+def _noise_scale(values: np.ndarray) -> float:
+    """Robust white-noise std from the second difference: 1.4826 MAD(diff2) / sqrt(6)."""
+    finite = values[np.isfinite(values)]
+    if finite.size < 10:
+        return 0.0
+    second = np.diff(finite, 2)
+    deviation = np.median(np.abs(second - np.median(second)))
+    return float(1.4826 * deviation / math.sqrt(6.0))
+
+
+class IsolationMonitor:
+    """Bank, detector, thresholds and learned fault patterns, fitted on flight records (module notes).
+
+    Parameters
+    ----------
+    specs : sequence of ResidualSpec
+        The residuals (default :data:`aerofdi.isolation.DEFAULT_BANK`).
+    order : int
+        AR order of the prewhitening filters, samples (150 at 100 Hz: 1.5 s of noise memory).
+    windows_s : sequence of float
+        Matched-filter window lengths (s).
+    mean_window_s : float
+        Running-mean window removed before whitening (s).
+    skip_s : float
+        Start-up seconds of every record that neither train nor are monitored.
+    hold_s, level : float
+        Decision hold time and join level (:func:`aerofdi.isolate`).
+    threshold_method : {"gumbel", "quantile", "margin"}
+        :func:`aerofdi.detection.calibrate_threshold` method.
+    reference_bias, reference_drift : float
+        Reference faults for the patterns: a bias of this many noise stds, a drift of this many noise
+        stds per second.
+    pattern_horizon_s : float
+        A reference fault counts if detected within this time of its onset.
+
+    Attributes
+    ----------
+    bank : ResidualBank
+    detector : SequentialDetector or None
+    thresholds : list of Threshold or None
+    far_per_hour : float or None
+        The false-alarm rate the thresholds were set for.
+    reference_scales : dict or None
+        Sensor -> the noise std used as the reference faults' unit.
+    training, calibration : dict
+        What the fit used (flights, hours, segments, the rate's uncertainty factor).
+    """
+
+    def __init__(
+        self,
+        specs: Sequence[ResidualSpec] = DEFAULT_BANK,
+        *,
+        order: int = 150,
+        windows_s: Sequence[float] = DEFAULT_WINDOWS_S,
+        mean_window_s: float = 30.0,
+        skip_s: float = 25.0,
+        hold_s: float = 2.0,
+        level: float = 1.0,
+        threshold_method: str = "gumbel",
+        reference_bias: float = 10.0,
+        reference_drift: float = 2.0,
+        pattern_horizon_s: float = 30.0,
+    ) -> None:
+        self.bank = ResidualBank(specs)
+        self.order = as_int("order", order, minimum=0)
+        windows = tuple(as_positive_float("windows_s", w) for w in windows_s)
+        if not windows:
+            raise ConfigurationError("windows_s: needs at least one window length")
+        self.windows_s = windows
+        self.mean_window_s = as_positive_float("mean_window_s", mean_window_s)
+        self.skip_s = as_positive_float("skip_s", skip_s, allow_zero=True)
+        self.hold_s = as_positive_float("hold_s", hold_s, allow_zero=True)
+        self.level = as_positive_float("level", level)
+        if self.level > 1.0:
+            raise ConfigurationError(f"level: must be in (0, 1], got {level}")
+        if threshold_method not in _METHODS:
+            raise ConfigurationError(
+                f"threshold_method: expected one of {', '.join(_METHODS)}, got {threshold_method!r}"
+            )
+        self.threshold_method = threshold_method
+        self.reference_bias = as_positive_float("reference_bias", reference_bias)
+        self.reference_drift = as_positive_float("reference_drift", reference_drift)
+        self.pattern_horizon_s = as_positive_float("pattern_horizon_s", pattern_horizon_s)
+        self.detector: SequentialDetector | None = None
+        self.thresholds: list[Threshold] | None = None
+        self.far_per_hour: float | None = None
+        self.reference_scales: dict[str, float] | None = None
+        self.training: dict[str, Any] = {}
+        self.calibration: dict[str, Any] = {}
+
+    # -- structure -----------------------------------------------------------------------------------
+    @property
+    def dt(self) -> float | None:
+        """Sample step of the records (s), known once the bank is fitted."""
+        return self.bank.dt
+
+    @property
+    def names(self) -> list[str]:
+        """Residual names."""
+        return self.bank.names
+
+    @property
+    def sensors(self) -> list[str]:
+        """The record columns (measured sensors) the monitor reads."""
+        return self.bank.sensors
+
+    @property
+    def latency(self) -> int:
+        """Samples after ``k`` needed before every residual at ``k`` exists."""
+        return self.bank.latency
+
+    @property
+    def windows(self) -> tuple[int, ...]:
+        """Matched-filter windows in samples."""
+        return tuple(self._samples(w) for w in self.windows_s)
+
+    @property
+    def warmup_s(self) -> float:
+        """Seconds from a record's start until every matched filter sees a full running-mean window."""
+        return self.skip_s + self.mean_window_s + max(self.windows_s)
+
+    @property
+    def is_fitted(self) -> bool:
+        """Whether bank, detector and thresholds are all set."""
+        return self.dt is not None and self.detector is not None and self.thresholds is not None
+
+    def settings(self) -> dict[str, Any]:
+        """The constructor's settings (JSON-ready)."""
+        return {
+            "order": self.order,
+            "windows_s": list(self.windows_s),
+            "mean_window_s": self.mean_window_s,
+            "skip_s": self.skip_s,
+            "hold_s": self.hold_s,
+            "level": self.level,
+            "threshold_method": self.threshold_method,
+            "reference_bias": self.reference_bias,
+            "reference_drift": self.reference_drift,
+            "pattern_horizon_s": self.pattern_horizon_s,
+        }
+
+    def __repr__(self) -> str:
+        state = "fitted" if self.is_fitted else "not fitted"
+        return f"IsolationMonitor(residuals {', '.join(self.names)}; {state})"
+
+    def _samples(self, seconds: float) -> int:
+        if self.dt is None:
+            raise ConfigurationError("monitor: not fitted (call fit() or fit_bank() first)")
+        return round(seconds / self.dt)
+
+    def _require(self, *, detector: bool = True, thresholds: bool = False) -> None:
+        if self.dt is None or (detector and self.detector is None):
+            raise ConfigurationError("monitor: not fitted (call fit() first)")
+        if thresholds and self.thresholds is None:
+            raise ConfigurationError("monitor: no thresholds (call fit() or calibrate() first)")
+
+    # -- records -------------------------------------------------------------------------------------
+    def _record(self, item: Any, what: str, dt: float | None) -> tuple[Any, np.ndarray, float]:
+        """A record (read from a path if given one) with every column the bank reads, and its time base."""
+        if isinstance(item, str | os.PathLike):
+            from aerofdi.io import read_flight
+
+            item = read_flight(item)
+        available = column_names(item, what)
+        missing = [name for name in ("t", *self.sensors) if name not in available]
+        if missing:
+            raise UnknownSignalError(
+                f"{what}: no column {', '.join(missing)} (the isolation bank reads "
+                f"{', '.join(self.sensors)}; the record has {', '.join(available)})"
+            )
+        t, step = time_base(item, what)
+        if dt is not None and abs(step - dt) > 1e-9 * dt:
+            raise TimeBaseError(f"{what}: its sample step {step:g} s differs from the monitor's {dt:g} s")
+        return item, t, step
+
+    def _records(
+        self,
+        records: Any,
+        what: str,
+        *,
+        dt: float | None,
+        minimum: int = 1,
+        min_duration_s: float = 0.0,
+        why: str = "",
+    ) -> tuple[list[Any], float]:
+        if isinstance(records, str | os.PathLike | Mapping) or hasattr(records, "columns"):
+            raise InputValueError(f"{what}: expected a sequence of flight records, got a single record")
+        try:
+            items = list(records)
+        except TypeError:
+            raise InputValueError(
+                f"{what}: expected a sequence of flight records, got {type(records).__name__}"
+            ) from None
+        if len(items) < minimum:
+            raise InsufficientDataError(
+                f"{what}: {len(items)} flight(s) given, at least {minimum} needed{why}"
+            )
+        out = []
+        for index, item in enumerate(items):
+            record, t, step = self._record(item, f"{what}[{index}]", dt)
+            dt = step if dt is None else dt
+            duration = t.size * step
+            if duration < min_duration_s:
+                raise InsufficientDataError(
+                    f"{what}[{index}]: {duration:g} s long; needs at least {min_duration_s:g} s "
+                    f"(warm-up {self.warmup_s:g} s: skip_s, the running mean and the longest matched "
+                    "filter)"
+                )
+            out.append(record)
+        return out, float(dt)  # type: ignore[arg-type]
+
+    # -- the fit, step by step -----------------------------------------------------------------------
+    def fit_bank(self, records: Sequence[Any], *, what: str = "calm_records") -> IsolationMonitor:
+        """Fit the bank (force-equation constants; FIR residuals if any) on calm-air healthy records."""
+        bank = ResidualBank(
+            self.bank.specs, detrend=self.bank.detrend, regularization=self.bank.regularization
+        )
+        bank.min_share, bank.min_ratio = self.bank.min_share, self.bank.min_ratio
+        items, _ = self._records(records, what, dt=None)
+        self.bank = bank.fit(items, skip_s=self.skip_s)
+        self.detector = None
+        self.thresholds = None
+        return self
+
+    def fit_detector(self, records: Sequence[Any], *, what: str = "training_records") -> IsolationMonitor:
+        """Fit every residual's whitener on healthy records and build the matched filters."""
+        self._require(detector=False)
+        items, _ = self._records(records, what, dt=self.dt)
+        skip = self._samples(self.skip_s)
+        residuals = []
+        for record in items:
+            e = self.bank.residuals(record)
+            e[:skip] = np.nan
+            residuals.append(e)
+        self.detector = SequentialDetector.fit(
+            residuals,
+            order=self.order,
+            windows=self.windows,
+            mean_window=self._samples(self.mean_window_s),
+            names=self.names,
+        )
+        self.thresholds = None
+        return self
+
+    def state(self, record: Any, *, what: str = "record") -> BankState:
+        """Residuals, matched-filter outputs and statistics of a record (:func:`aerofdi.monitor_state`)."""
+        self._require()
+        item, _, _ = self._record(record, what, self.dt)
+        return monitor_state(self.bank, self.detector, item, start=self._samples(self.skip_s))
+
+    def calibrate(
+        self,
+        statistics: Sequence[Any],
+        *,
+        far_per_hour: float = 0.01,
+        dt: float | None = None,
+        segment_s: float | None = None,
+        method: str | None = None,
+        what: str = "calibration_records",
+    ) -> list[Threshold]:
+        """Per-residual thresholds from healthy statistics (:func:`aerofdi.calibrate_thresholds`).
+
+        Each residual gets ``far_per_hour / residuals`` (union bound). Warns with
+        :class:`aerofdi.errors.CalibrationWarning` when the Gumbel extrapolation leaves the false-alarm
+        rate uncertain by more than :data:`TRUSTED_RATE_FACTOR` (module notes).
+
+        Parameters
+        ----------
+        statistics : sequence of array_like (N_i, residuals)
+            Statistics of healthy flights that trained neither the bank nor the whiteners (e.g.
+            ``state(record).statistic``), or their block maxima with ``dt`` the block length.
+        far_per_hour : float
+            Target false alarms per flight hour of the whole monitor.
+        dt : float, optional
+            Step of ``statistics`` (default the records').
+        segment_s : float, optional
+            Segment of the maxima (default the shortest flight: one maximum per flight).
+        method : str, optional
+            Default ``threshold_method``.
+        what : str
+            The argument named in the warning.
+        """
+        self._require()
+        blocks = list(statistics)
+        for index, block in enumerate(blocks):
+            shape = np.shape(block)
+            if len(shape) != 2 or shape[1] != len(self.names):
+                raise ShapeError(
+                    f"statistics[{index}]: expected shape (N, {len(self.names)}) (one column per "
+                    f"residual), got {shape}"
+                )
+        far = as_positive_float("far_per_hour", far_per_hour)
+        chosen = self.threshold_method if method is None else method
+        thresholds = calibrate_thresholds(
+            blocks, self.dt if dt is None else dt, far, method=chosen, segment_s=segment_s
+        )
+        factors = [
+            gumbel_rate_factor(th.segments, th.parameters["segment_probability"])
+            for th in thresholds
+            if th.method == "gumbel"
+        ]
+        factor = max(factors) if factors else None
+        first = thresholds[0]
+        self.calibration = {
+            "flights": len(blocks),
+            "segments": first.segments,
+            "segment_s": first.segment_s,
+            "healthy_hours": first.healthy_hours,
+            "method": chosen,
+            "rate_uncertainty_factor": factor,
+        }
+        if factor is not None and factor > TRUSTED_RATE_FACTOR:
+            probability = first.parameters["segment_probability"]
+            y = -math.log(-math.log1p(-probability))
+            needed = math.ceil((1.1087 + 0.5140 * y + 0.6079 * y * y) / math.log(TRUSTED_RATE_FACTOR) ** 2)
+            warnings.warn(
+                f"{what}: {first.segments} segment maxima of {first.segment_s:g} s per residual set the "
+                f"thresholds for {far:g} false alarms per flight hour ({far / len(self.names):.3g} per "
+                f"residual, a probability of {probability:.2g} per segment); the Gumbel extrapolation "
+                f"leaves that rate uncertain by a factor of {factor:.3g} (one standard error). About "
+                f"{needed} healthy flights of {first.segment_s:g} s would bring it to "
+                f"{TRUSTED_RATE_FACTOR:g}.",
+                CalibrationWarning,
+                stacklevel=2,
+            )
+        self.thresholds = thresholds
+        self.far_per_hour = far
+        return thresholds
+
+    def _limits(self) -> list[float]:
+        self._require(thresholds=True)
+        return [th.value for th in self.thresholds]  # type: ignore[union-attr]
+
+    def estimate_scales(self, records: Sequence[Any]) -> dict[str, float]:
+        """Per sensor, the noise std from the records (module notes): the median over the records.
+
+        A sensor without measurable noise gets 1 % of its std. Raises NotExcitedError for a constant
+        column (no scale for its reference faults; give ``reference_scales``).
+        """
+        scales = {}
+        for name in self.sensors:
+            columns = [np.asarray(record[name], dtype=float) for record in records]
+            if name == "psi":
+                columns = [np.unwrap(c, period=360.0) for c in columns]
+            estimate = float(np.median([_noise_scale(c) for c in columns]))
+            if not estimate > 0:
+                estimate = 0.01 * float(np.nanstd(np.concatenate(columns)))
+            if not estimate > 0:
+                raise NotExcitedError(
+                    f"records: column {name} is constant; its reference faults need a size "
+                    "(give reference_scales)"
+                )
+            scales[name] = estimate
+        return scales
+
+    def learn(
+        self,
+        states: Sequence[BankState],
+        *,
+        onsets_s: Sequence[float],
+        scales: Mapping[str, float] | None = None,
+    ) -> dict[str, dict[frozenset[int], int]]:
+        """Learn the fault patterns (:func:`aerofdi.learn_patterns`) from reference faults.
+
+        Parameters
+        ----------
+        states : sequence of BankState
+            Healthy training records (:meth:`state`), not the flights the monitor is judged on.
+        onsets_s : sequence of float
+            Onsets of the reference faults, seconds from the start of each record.
+        scales : mapping, optional
+            Sensor -> noise std, the unit of the reference faults (default :attr:`reference_scales`,
+            else :meth:`estimate_scales` of the states' records).
+        """
+        self._require(thresholds=True)
+        if not states:
+            raise InsufficientDataError("states: no training records given")
+        if scales is None:
+            scales = self.reference_scales or self.estimate_scales([s.record for s in states])
+        missing = [name for name in self.sensors if name not in scales]
+        if missing:
+            raise UnknownSignalError(f"scales: no scale for {', '.join(missing)}")
+        units = {name: as_positive_float(f"scales[{name}]", scales[name]) for name in self.sensors}
+        shortest = min(state.record["t"].size for state in states) * self.dt  # type: ignore[operator]
+        last = shortest - self.pattern_horizon_s - self.hold_s - 1.0
+        onsets = []
+        for onset_s in onsets_s:
+            value = float(onset_s)
+            if not self.warmup_s <= value <= last:
+                raise ConfigurationError(
+                    f"onsets_s: {value:g} s is outside {self.warmup_s:g}..{last:g} s (after the warm-up, "
+                    f"leaving pattern_horizon_s + hold_s before the end of the shortest record)"
+                )
+            onsets.append(self._samples(value))
+        references = {
+            name: [
+                lambda onset, size=self.reference_bias * unit: Fault(
+                    "bias", onset_s=onset, params={"value": size}
+                ),
+                lambda onset, slope=self.reference_drift * unit: Fault(
+                    "drift", onset_s=onset, params={"slope": slope}
+                ),
+            ]
+            for name, unit in units.items()
+        }
+        patterns = learn_patterns(
+            self.bank,
+            self.detector,
+            self._limits(),
+            states,
+            references,
+            dt=self.dt,  # type: ignore[arg-type]
+            onsets=onsets,
+            horizon_s=self.pattern_horizon_s,
+            hold_s=self.hold_s,
+            level=self.level,
+        )
+        self.reference_scales = units
+        return patterns
+
+    def default_onsets_s(self, duration_s: float) -> list[float]:
+        """Three reference-fault onsets evenly spread from the warm-up to the end of a record."""
+        last = float(duration_s) - self.pattern_horizon_s - self.hold_s - 1.0
+        if last < self.warmup_s:
+            raise InsufficientDataError(
+                f"training_records: the shortest flight ({duration_s:g} s) is too short to learn fault "
+                f"patterns; needs at least {self.min_training_s:g} s"
+            )
+        return [float(v) for v in np.linspace(self.warmup_s, last, _PATTERN_ONSETS)]
+
+    @property
+    def min_training_s(self) -> float:
+        """Shortest training flight: the warm-up, the pattern horizon, the hold time and 1 s."""
+        return self.warmup_s + self.pattern_horizon_s + self.hold_s + 1.0
+
+    # -- the whole fit -------------------------------------------------------------------------------
+    def fit(
+        self,
+        training_records: Sequence[Any],
+        calibration_records: Sequence[Any],
+        *,
+        far_per_hour: float = 0.01,
+        calm_records: Sequence[Any] | None = None,
+        reference_scales: Mapping[str, float] | None = None,
+        pattern_onsets_s: Sequence[float] | None = None,
+        progress: Progress | None = None,
+    ) -> IsolationMonitor:
+        """Fit bank, detector, thresholds and patterns on healthy flights (module notes).
+
+        Parameters
+        ----------
+        training_records : sequence of records or paths
+            Healthy flights for the whiteners and the fault patterns (broadband manoeuvres are best).
+        calibration_records : sequence of records or paths
+            At least 5 *other* healthy flights for the thresholds (about 40 of 500 s for a trusted rate
+            of 0.01 per hour; fewer warn). Their manoeuvres should span what the monitor will see.
+        far_per_hour : float
+            Target false alarms per flight hour of the whole monitor.
+        calm_records : sequence, optional
+            Calm-air flights for the force-equation constants (default the training flights: give calm
+            ones, gusts bias the fit).
+        reference_scales : mapping, optional
+            Sensor -> noise std (default estimated from the training flights).
+        pattern_onsets_s : sequence of float, optional
+            Reference-fault onsets, s from each training record's start (default three from the warm-up
+            to the end of the shortest one).
+        progress : callable, optional
+            ``progress(message, fraction)`` per stage.
+
+        Raises
+        ------
+        UnknownSignalError
+            A record lacks a column the bank reads (the message names it).
+        InsufficientDataError
+            Fewer than 5 calibration flights, or a flight too short for the warm-up.
+        TimeBaseError
+            Records with different sample steps.
+        """
+        say = progress or (lambda message, fraction: None)
+        far = as_positive_float("far_per_hour", far_per_hour)
+        self.reference_scales = None
+        training, dt = self._records(
+            training_records, "training_records", dt=None, min_duration_s=self.min_training_s
+        )
+        calibration, _ = self._records(
+            calibration_records,
+            "calibration_records",
+            dt=dt,
+            minimum=MIN_CALIBRATION_FLIGHTS,
+            min_duration_s=self.warmup_s + MIN_MONITORED_S,
+            why=" (the Gumbel fit of per-flight maxima; give other healthy flights than the training ones)",
+        )
+        calm = training if calm_records is None else self._records(calm_records, "calm_records", dt=dt)[0]
+        shortest = min(len(time_base(record, "training_records")[0]) for record in training) * dt
+        onsets = self.default_onsets_s(shortest) if pattern_onsets_s is None else list(pattern_onsets_s)
+
+        say("fitting the force-equation constants", 0.0)
+        self.fit_bank(calm)
+        say("fitting the whiteners", 0.05)
+        self.fit_detector(training)
+        statistics = []
+        for index, record in enumerate(calibration):
+            say(f"calibration flight {index + 1}/{len(calibration)}", 0.1 + 0.4 * index / len(calibration))
+            statistics.append(self.state(record, what=f"calibration_records[{index}]").statistic)
+        self.calibrate(statistics, far_per_hour=far)
+        scales = self.estimate_scales(training) if reference_scales is None else dict(reference_scales)
+        states = []
+        for index, record in enumerate(training):
+            say(f"training flight {index + 1}/{len(training)}", 0.5 + 0.2 * index / len(training))
+            states.append(self.state(record, what=f"training_records[{index}]"))
+        say("learning the fault patterns", 0.7)
+        self.learn(states, onsets_s=onsets, scales=scales)
+        self.training = {
+            "flights": len(training),
+            "calm_flights": len(calm),
+            "healthy_hours": sum(s.record["t"].size for s in states) * dt / 3600.0,
+            "pattern_onsets_s": [float(o) for o in onsets],
+        }
+        say("done", 1.0)
+        return self
+
+    # -- running it ----------------------------------------------------------------------------------
+    def evaluate(self, record: Any) -> IsolationReport:
+        """Run the monitor on one flight: statistics, first alarm, fired residuals and the decision.
+
+        Parameters
+        ----------
+        record : pandas.DataFrame, mapping or path
+            A flight with the columns of :attr:`sensors` and the monitor's sample step.
+
+        Raises
+        ------
+        UnknownSignalError, TimeBaseError
+            A missing column, another sample step.
+        InsufficientDataError
+            The record is too short to be monitored at all.
+        """
+        state = self.state(record)
+        limits = self._limits()
+        dt = float(self.dt)  # type: ignore[arg-type]
+        t = state.record["t"]
+        statistic = state.statistic
+        defined = np.isfinite(statistic).any(axis=1)
+        if not defined.any():
+            raise InsufficientDataError(
+                f"record: {t.size * dt:g} s long; nothing is monitored before the warm-up "
+                f"(about {self.skip_s + self.mean_window_s / 2:g} s)"
+            )
+        result = isolate(statistic, limits, self.bank, dt=dt, hold_s=self.hold_s, level=self.level)
+        lead = self.latency * dt
+        firsts: list[float | None] = []
+        maxima: list[float | None] = []
+        with np.errstate(invalid="ignore"):
+            for c, limit in enumerate(limits):
+                above = np.flatnonzero(statistic[:, c] > limit)
+                firsts.append(float(t[above[0]] + lead) if above.size else None)
+                column = statistic[:, c]
+                finite = column[np.isfinite(column)]
+                maxima.append(float(finite.max()) if finite.size else None)
+        alarm = result.alarm_index
+        return IsolationReport(
+            t=t,
+            statistics=statistic,
+            names=tuple(self.names),
+            thresholds=tuple(float(v) for v in limits),
+            maxima=tuple(maxima),
+            residual_first_alarm_s=tuple(firsts),
+            first_alarm_s=None if alarm is None else float(t[alarm] + lead),
+            fired=result.fired,
+            decision=result.sensor,
+            candidates=result.candidates,
+            decision_s=None if result.decision_index is None else float(t[result.decision_index] + lead),
+            latency_s=lead,
+            monitored_s=float(np.count_nonzero(defined) * dt),
+        )
+
+    def evaluate_fault(self, state: BankState, sensor: str, fault: Any, *, horizon_s: float) -> FaultOutcome:
+        """A fault on ``sensor`` of a healthy flight: its detection delay and the decision.
+
+        Only the residuals the fault reaches are recomputed, from its onset on
+        (:func:`aerofdi.fault_statistic`); the alarm must come at or after the onset (earlier alarms are
+        the healthy flight's own) and within ``horizon_s``.
+
+        Parameters
+        ----------
+        state : BankState
+            The healthy flight (:meth:`state`).
+        sensor : str
+            The faulty sensor.
+        fault : aerofdi.Fault or object with ``onset_s`` and ``apply(t, x)``
+            Applied to the sensor's reading from ``fault.onset_s`` (the record's time) on.
+        horizon_s : float
+            Detection horizon after the onset.
+        """
+        self._require(thresholds=True)
+        if sensor not in self.sensors:
+            raise UnknownSignalError(f"sensor: {sensor!r} is read by no residual of the bank")
+        dt = float(self.dt)  # type: ignore[arg-type]
+        t = state.record["t"]
+        latency = self.latency
+        onset_s = float(fault.onset_s)
+        onset = int(np.searchsorted(t, onset_s - 1e-9))
+        horizon = self._samples(as_positive_float("horizon_s", horizon_s))
+        hold = self._samples(self.hold_s)
+        end = onset + horizon - latency + hold + 1
+        first, statistic = fault_statistic(self.bank, self.detector, state, sensor, fault.apply, onset, end)
+        result = isolate(
+            statistic,
+            self._limits(),
+            self.bank,
+            dt=dt,
+            hold_s=self.hold_s,
+            level=self.level,
+            start=onset - latency - first,
+        )
+        if result.alarm_index is None:
+            return FaultOutcome(None, None)
+        delay = float(t[first + result.alarm_index] + latency * dt - onset_s)
+        if delay > horizon * dt + 1e-9:
+            return FaultOutcome(None, None)
+        return FaultOutcome(delay, result.sensor, result.fired, result.candidates)
+
+    # -- the file ------------------------------------------------------------------------------------
+    def to_dict(self) -> dict[str, Any]:
+        """The monitor file's content (module notes)."""
+        from aerofdi import __version__
+
+        self._require(thresholds=True)
+        return {
+            "format": FORMAT_NAME,
+            "format_version": FORMAT_VERSION,
+            "aerofdi_version": __version__,
+            "sensors": list(self.sensors),
+            "residuals": list(self.names),
+            "dt": self.dt,
+            "settings": self.settings(),
+            "far_per_hour": self.far_per_hour,
+            "bank": self.bank.to_dict(),
+            "detector": self.detector.to_dict(),  # type: ignore[union-attr]
+            "thresholds": [th.to_dict() for th in self.thresholds],  # type: ignore[union-attr]
+            "reference_scales": None if self.reference_scales is None else dict(self.reference_scales),
+            "training": copy.deepcopy(self.training),
+            "calibration": copy.deepcopy(self.calibration),
+        }
+
+    @classmethod
+    def from_dict(cls, data: Mapping[str, Any]) -> IsolationMonitor:
+        """Inverse of :meth:`to_dict` (checked for consistency).
+
+        Raises
+        ------
+        InputValueError
+            Not a monitor description or an inconsistent one (the message names the field).
+        """
+        if not isinstance(data, Mapping):
+            raise InputValueError(f"data: expected a monitor description, got {type(data).__name__}")
+        if data.get("format") != FORMAT_NAME:
+            raise InputValueError(f"data: not an aerofdi isolation monitor (format {data.get('format')!r})")
+        version = data.get("format_version")
+        if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= FORMAT_VERSION:
+            raise InputValueError(f"format_version: {version!r}; this aerofdi reads 1..{FORMAT_VERSION}")
+        missing = [
+            key
+            for key in ("sensors", "residuals", "dt", "settings", "bank", "detector", "thresholds")
+            if key not in data
+        ]
+        if missing:
+            raise InputValueError(f"data: missing {', '.join(missing)}")
+        settings = data["settings"]
+        if not isinstance(settings, Mapping):
+            raise InputValueError("settings: expected an object")
+        bank = ResidualBank.from_dict(data["bank"])
+        try:
+            monitor = cls(bank.specs, **settings)
+        except TypeError as exc:
+            raise InputValueError(f"settings: {exc}") from None
+        monitor.bank = bank
+        if bank.dt is None or data["dt"] != bank.dt:
+            raise InputValueError(f"dt: {data['dt']!r} disagrees with the bank's {bank.dt!r}")
+        if list(data["sensors"]) != bank.sensors or list(data["residuals"]) != bank.names:
+            raise InputValueError("sensors: the file's sensors or residuals are not those of its bank")
+        detector = SequentialDetector.from_dict(data["detector"])
+        if list(detector.names) != bank.names:
+            raise InputValueError(f"detector: channels {list(detector.names)}, residuals {bank.names}")
+        mean_window = monitor._samples(monitor.mean_window_s)
+        if detector.mean_window != mean_window or any(b.windows != monitor.windows for b in detector.banks):
+            raise InputValueError("detector: windows disagree with the settings")
+        thresholds = data["thresholds"]
+        if not isinstance(thresholds, list) or len(thresholds) != len(bank.names):
+            raise InputValueError(f"thresholds: expected {len(bank.names)} (one per residual)")
+        monitor.detector = detector
+        monitor.thresholds = [Threshold.from_dict(th) for th in thresholds]
+        far = data.get("far_per_hour")
+        monitor.far_per_hour = None if far is None else as_positive_float("far_per_hour", far)
+        scales = data.get("reference_scales")
+        if scales is not None:
+            if not isinstance(scales, Mapping) or set(scales) != set(bank.sensors):
+                raise InputValueError("reference_scales: expected one value per sensor")
+            scales = {
+                name: as_positive_float(f"reference_scales[{name}]", scales[name]) for name in bank.sensors
+            }
+        monitor.reference_scales = scales
+        for key in ("training", "calibration"):
+            value = data.get(key, {})
+            if not isinstance(value, Mapping):
+                raise InputValueError(f"{key}: expected an object")
+            setattr(monitor, key, copy.deepcopy(dict(value)))
+        return monitor
+
+    def save(self, path: str | os.PathLike[str]) -> None:
+        """Write the monitor file (JSON, atomically; every float round-trips exactly).
+
+        Raises
+        ------
+        ModelFileError
+            The file cannot be written.
+        """
+        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
+        try:
+            atomic_write_text(path, text + "\n", error=ModelFileError)
+        except ModelFileError:
+            raise
+        except OSError as exc:
+            raise ModelFileError(f"path: cannot write {str(path)!r} ({exc})") from exc
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> IsolationMonitor:
+        """Read a monitor file written by :meth:`save`.
+
+        Raises
+        ------
+        ModelFileError
+            Unreadable, not JSON, not an aerofdi isolation monitor, a newer format version, or
+            inconsistent content (the message names the file and the problem).
+        """
+        where = str(path)
+        try:
+            with open(path, encoding="utf-8") as handle:
+                text = handle.read()
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ModelFileError(f"path: cannot read {where!r} ({exc})") from exc
+        try:
+            content = json.loads(text)
+        except json.JSONDecodeError as exc:
+            raise ModelFileError(f"path: {where!r} is not a JSON file ({exc})") from exc
+        if not isinstance(content, dict) or content.get("format") != FORMAT_NAME:
+            raise ModelFileError(
+                f"path: {where!r} is not an aerofdi isolation monitor (no format {FORMAT_NAME!r})"
+            )
+        version = content.get("format_version")
+        if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= FORMAT_VERSION:
+            raise ModelFileError(
+                f"path: {where!r} has format_version {version!r}; this aerofdi reads 1..{FORMAT_VERSION}"
+            )
+        try:
+            return cls.from_dict(content)
+        except (KeyError, TypeError, ValueError, AerofdiError) as exc:
+            problem = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
+            raise ModelFileError(f"path: {where!r} is a corrupt isolation monitor ({problem})") from exc
