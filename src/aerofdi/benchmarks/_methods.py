@@ -4,11 +4,14 @@ Each method is fitted once, gives a statistic on a healthy flight (for the thres
 alarms) and evaluates a fault case on a flight cheaply: a sensor fault changes the residuals only from
 its onset on and only those whose support holds the faulty sensor, so only those are recomputed, on a
 window around the onset, and — for aerofdi's linear chain — only the fault's own response passes through
-the whitener and the matched filters (:meth:`aerofdi.SequentialDetector.response`).
+the whitener and the matched filters (:meth:`aerofdi.SequentialDetector.response`); aerofdi's steps are
+those of :class:`aerofdi.IsolationMonitor`.
 """
 
 from __future__ import annotations
 
+import copy
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -16,15 +19,9 @@ from typing import Any
 import numpy as np
 
 from aerofdi.detection import Threshold, alarm_onsets, calibrate_threshold
-from aerofdi.isolation import (
-    DEFAULT_BANK,
-    BankState,
-    ResidualBank,
-    fault_statistic,
-    isolate,
-    learn_patterns,
-    monitor_state,
-)
+from aerofdi.errors import CalibrationWarning
+from aerofdi.isolation import BankState, ResidualBank
+from aerofdi.isolation_monitor import DEFAULT_WINDOWS_S, IsolationMonitor
 from aerofdi.residuals import windowed_norm
 from aerofdi.sequential import SequentialDetector
 from aerofdi.transmissibility import Transmissibility
@@ -158,12 +155,12 @@ class Paper1Method:
 
 
 class AerofdiMethod:
-    """aerofdi's monitor: the structured bank of :data:`aerofdi.isolation.DEFAULT_BANK` (exact kinematic
-    and force-equation residuals), running-mean removal, AR(``order``) prewhitening and step/ramp matched
-    filters per residual, one Gumbel threshold per residual (the false-alarm rate split over the
-    residuals), fault patterns learned from reference faults on the training flights, and the isolation
-    decision of :func:`aerofdi.isolate`. Whiteners and patterns are per threshold group (e.g. calm air
-    and turbulence).
+    """aerofdi's monitor, one :class:`aerofdi.IsolationMonitor` per threshold group (e.g. calm air and
+    turbulence): the structured bank of :data:`aerofdi.isolation.DEFAULT_BANK` (its force-equation
+    constants fitted once, on the calm training flights), per-group whiteners, Gumbel thresholds per
+    residual and learned fault patterns, and the isolation decision. Every step is the monitor's own
+    (:meth:`IsolationMonitor.fit_bank`, ``fit_detector``, ``state``, ``calibrate``, ``learn``,
+    ``evaluate_fault``): the benchmark measures exactly what ``aerofdi isolate-fit`` / ``isolate`` run.
     """
 
     name = "aerofdi"
@@ -172,73 +169,94 @@ class AerofdiMethod:
         self,
         *,
         order: int = 150,
-        windows: Sequence[int] = (50, 75, 100, 150, 200, 300, 400, 600, 800, 1200),
-        mean_window: int = 3000,
-        monitor_from: int = 2500,
+        windows_s: Sequence[float] = DEFAULT_WINDOWS_S,
+        mean_window_s: float = 30.0,
+        skip_s: float = 25.0,
         hold_s: float = 2.0,
         level: float = 1.0,
     ) -> None:
-        self.bank = ResidualBank(DEFAULT_BANK)
-        self.detectors: dict[int, SequentialDetector] = {}
-        self.patterns: dict[int, dict[str, dict[frozenset[int], int]]] = {}
-        self.order = order
-        self.windows = tuple(windows)
-        self.mean_window = mean_window
-        self.monitor_from = monitor_from
-        self.hold_s = hold_s
-        self.level = level
-        self.detector: SequentialDetector | None = None
+        self.settings: dict[str, Any] = {
+            "order": order,
+            "windows_s": tuple(windows_s),
+            "mean_window_s": mean_window_s,
+            "skip_s": skip_s,
+            "hold_s": hold_s,
+            "level": level,
+        }
+        self.monitors: dict[int, IsolationMonitor] = {}
+        self.monitor = IsolationMonitor(**self.settings)
+
+    @property
+    def bank(self) -> ResidualBank:
+        return self.monitor.bank
+
+    @property
+    def detector(self) -> SequentialDetector | None:
+        return self.monitor.detector
 
     @property
     def latency(self) -> int:
-        return self.bank.latency
+        return self.monitor.latency
+
+    @property
+    def windows(self) -> tuple[int, ...]:
+        return self.monitor.windows
+
+    @property
+    def hold_s(self) -> float:
+        return self.monitor.hold_s
+
+    @property
+    def level(self) -> float:
+        return self.monitor.level
+
+    @property
+    def patterns(self) -> dict[int, dict[str, dict[frozenset[int], int]]]:
+        """Per threshold group, the learned fault patterns."""
+        return {group: monitor.bank.patterns for group, monitor in self.monitors.items()}
 
     def fit(
         self, training: dict[int, Sequence[dict[str, np.ndarray]]], calm: Sequence[dict[str, np.ndarray]]
     ) -> AerofdiMethod:
-        """Fit the bank on the calm-air training flights and one detector (whiteners) per threshold group.
+        """Fit the bank on the calm-air training flights and one monitor (whiteners) per threshold group.
 
         ``training`` maps a group to its training flights: the whiteners of a group learn the residual
         spectra of its conditions (in turbulence the force-equation residuals are gust-driven). The bank's
         force-equation parameters (local gravity, Coriolis) come from ``calm`` (gusts would bias them).
         """
-        dt = float(np.median(np.diff(calm[0]["t"])))
-        self.bank.fit(calm, skip_s=self.monitor_from * dt)
+        base = IsolationMonitor(**self.settings).fit_bank(calm)
         for group, measured_flights in training.items():
-            residuals = []
-            for measured in measured_flights:
-                e = self.bank.residuals(measured)
-                e[: self.monitor_from] = np.nan
-                residuals.append(e)
-            self.detectors[group] = SequentialDetector.fit(
-                residuals,
-                order=self.order,
-                windows=self.windows,
-                mean_window=self.mean_window,
-                names=self.bank.names,
-            )
+            self.monitors[group] = copy.deepcopy(base).fit_detector(measured_flights)
         self.use(next(iter(training)))
         return self
 
     def use(self, group: int) -> AerofdiMethod:
-        """Select the detector and fault patterns of a threshold group."""
-        self.detector = self.detectors[group]
-        self.bank.patterns = self.patterns.get(group, {})
+        """Select the monitor (detector, thresholds, fault patterns) of a threshold group."""
+        self.monitor = self.monitors[group]
         return self
 
     def healthy(self, measured: dict[str, np.ndarray]) -> BankState:
-        return monitor_state(self.bank, self.detector, measured, start=self.monitor_from)
+        return self.monitor.state(measured)
 
-    @staticmethod
     def calibrate(
-        maxima: Sequence[np.ndarray], block_s: float, duration_s: float, far: float, method: str
+        self,
+        group: int,
+        maxima: Sequence[np.ndarray],
+        block_s: float,
+        duration_s: float,
+        far: float,
+        method: str,
     ) -> list[Threshold]:
-        channels = maxima[0].shape[1]
-        rate = far / channels
-        return [
-            calibrate_threshold([m[:, c] for m in maxima], block_s, rate, method=method, segment_s=duration_s)
-            for c in range(channels)
-        ]
+        """The group's thresholds from 1-s block maxima of its calibration flights (per-flight maxima).
+
+        The benchmark counts its false alarms on held-out flights, so the calibration set's size needs no
+        warning here (:class:`aerofdi.errors.CalibrationWarning` is silenced).
+        """
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", CalibrationWarning)
+            return self.monitors[group].calibrate(
+                maxima, far_per_hour=far, dt=block_s, segment_s=duration_s, method=method
+            )
 
     def false_alarms(self, state: BankState, thresholds: Sequence[Threshold]) -> int:
         limits = np.array([th.value for th in thresholds])
@@ -246,25 +264,10 @@ class AerofdiMethod:
             return episodes((state.statistic > limits[None, :]).any(axis=1))
 
     def learn(
-        self,
-        states: Sequence[BankState],
-        thresholds: Sequence[Threshold],
-        references: dict[str, Sequence[Any]],
-        dt: float,
-        onsets: Sequence[int],
+        self, states: Sequence[BankState], scales: dict[str, float], onsets_s: Sequence[float]
     ) -> dict[str, dict[frozenset[int], int]]:
-        """Fault patterns of reference faults on training flights (:func:`aerofdi.learn_patterns`)."""
-        return learn_patterns(
-            self.bank,
-            self.detector,
-            [th.value for th in thresholds],
-            states,
-            references,
-            dt=dt,
-            onsets=onsets,
-            hold_s=self.hold_s,
-            level=self.level,
-        )
+        """Fault patterns of the reference faults on training flights (:meth:`IsolationMonitor.learn`)."""
+        return self.monitor.learn(states, onsets_s=onsets_s, scales=scales)
 
     def evaluate(
         self,
@@ -276,28 +279,7 @@ class AerofdiMethod:
         dt: float,
         horizon: int,
     ) -> Outcome:
-        t = measured["t"]
-        latency = self.latency
-        onset = int(np.searchsorted(t, onset_s - 1e-9))
-        hold = round(self.hold_s / dt)
-        end = onset + horizon - latency + hold + 1
-
-        def apply(times: np.ndarray, values: np.ndarray) -> np.ndarray:
-            return case.apply(times, values, onset_s)
-
-        first, statistic = fault_statistic(self.bank, self.detector, state, case.sensor, apply, onset, end)
-        result = isolate(
-            statistic,
-            [th.value for th in thresholds],
-            self.bank,
-            dt=dt,
-            hold_s=self.hold_s,
-            level=self.level,
-            start=onset - latency - first,
-        )
-        if result.alarm_index is None:
-            return Outcome(None, None)
-        delay = float(t[first + result.alarm_index] + latency * dt - onset_s)
-        if delay > horizon * dt + 1e-9:
-            return Outcome(None, None)
-        return Outcome(delay, result.sensor)
+        """One fault run (:meth:`IsolationMonitor.evaluate_fault`; ``thresholds`` are the selected
+        monitor's own, set by :meth:`calibrate`)."""
+        outcome = self.monitor.evaluate_fault(state, case.sensor, case.fault(onset_s), horizon_s=horizon * dt)
+        return Outcome(outcome.delay_s, outcome.decision)

@@ -250,23 +250,12 @@ def _all_scales(reference: dict[str, np.ndarray], noise: Any, method: AerofdiMet
     }
 
 
-def _pattern_task(job: tuple[Any, list[_flights.FlightSpec]]) -> dict[str, dict[frozenset[int], int]]:
+def _pattern_task(job: tuple[int, list[_flights.FlightSpec]]) -> dict[str, dict[frozenset[int], int]]:
     """Fault patterns of reference faults (bias 10 sigma, drift 2 sigma/s) on training flights."""
-    from aerofdi.faults import Fault
-
-    group, thresholds, specs = job
-    context = _CONTEXT
-    settings: DetectionBenchmarkSettings = context["settings"]
-    aerofdi = _select(group)
+    group, specs = job
+    aerofdi = _select(group)  # its monitor holds the group's thresholds (set before the pool started)
     states = [aerofdi.healthy(_measure(spec)) for spec in specs]
-    references = {}
-    for sensor, unit in context["scales_all"].items():
-        references[sensor] = [
-            lambda onset, size=10 * unit: Fault("bias", onset_s=onset, params={"value": size}),
-            lambda onset, slope=2 * unit: Fault("drift", onset_s=onset, params={"slope": slope}),
-        ]
-    onsets = [round(o / settings.dt) for o in _PATTERN_ONSETS_S]
-    return aerofdi.learn(states, thresholds, references, settings.dt, onsets)
+    return aerofdi.learn(states, _CONTEXT["scales_all"], _PATTERN_ONSETS_S)
 
 
 def _onset(settings: DetectionBenchmarkSettings, case_index: int, run: int, setting: int) -> float:
@@ -441,25 +430,29 @@ def run_detection_benchmark(
             for key in setting_keys
         }
 
-        def calibrate(method: Any, keys: list[tuple[str, str]]) -> Any:
-            maxima = [e[method.name] for key in keys for e in entries_of[key]]
-            return method.calibrate(
-                maxima, 1.0, settings.duration_s, settings.far_per_hour, settings.threshold_method
-            )
+        def maxima(method: Any, keys: list[tuple[str, str]]) -> list[np.ndarray]:
+            return [e[method.name] for key in keys for e in entries_of[key]]
 
-        group_thresholds = [calibrate(aerofdi, keys) for keys in groups]
+        sizes = (1.0, settings.duration_s, settings.far_per_hour, settings.threshold_method)
+        group_thresholds = [
+            aerofdi.calibrate(g, maxima(aerofdi, keys), *sizes) for g, keys in enumerate(groups)
+        ]
         for index, key in enumerate(setting_keys):
-            per_method = {"paper1": calibrate(paper1, [key]), "aerofdi": group_thresholds[group_of[key]]}
+            per_method = {
+                "paper1": paper1.calibrate(maxima(paper1, [key]), *sizes),
+                "aerofdi": group_thresholds[group_of[key]],
+            }
             thresholds[index] = per_method
             calibration_info.append(_report.calibration_entry(key, per_method, aerofdi))
         timings["calibration_s"] = time.perf_counter() - mark
 
         mark = time.perf_counter()
         say("learning aerofdi's fault patterns from reference faults on the training flights")
-        pattern_jobs = [(g, group_thresholds[g], group_training[g]) for g in range(len(groups))]
+        pattern_jobs = [(g, group_training[g]) for g in range(len(groups))]
         context["scales_all"] = _all_scales(reference_clean, noise, aerofdi)
         learned = _run_parallel(_pattern_task, pattern_jobs, context, processes)
-        aerofdi.patterns = dict(enumerate(learned))
+        for group, patterns in enumerate(learned):  # learned in the workers' copies of the monitors
+            aerofdi.monitors[group].bank.patterns = patterns
         context["group_of"] = {index: group_of[key] for index, key in enumerate(setting_keys)}
         timings["patterns_s"] = time.perf_counter() - mark
 
