@@ -225,6 +225,8 @@ def test_errors_name_the_argument(monitor, flights) -> None:
         af.IsolationMonitor().fit(training, short)
     with pytest.raises(InsufficientDataError, match=r"^training_records\[0\]: "):
         af.IsolationMonitor().fit([t.iloc[:8000] for t in training], calibration)
+    with pytest.raises(af.errors.InputValueError, match=r"^far_per_hour: 10000 alarms/h over 6 residuals"):
+        af.IsolationMonitor().fit(training, calibration, far_per_hour=1e4)
     with pytest.raises(af.errors.InputValueError, match=r"^calibration_records: expected a sequence"):
         af.IsolationMonitor().fit(training, calibration[0])
 

@@ -760,6 +760,12 @@ class IsolationMonitor:
             min_duration_s=self.warmup_s + MIN_MONITORED_S,
             why=" (the Gumbel fit of per-flight maxima; give other healthy flights than the training ones)",
         )
+        segment_s = min(len(time_base(record, "calibration_records")[0]) for record in calibration) * dt
+        if far / len(self.names) * segment_s / 3600.0 >= 1.0:
+            raise InputValueError(
+                f"far_per_hour: {far:g} alarms/h over {len(self.names)} residuals means at least one alarm "
+                f"per {segment_s:g}-s calibration flight"
+            )
         calm = training if calm_records is None else self._records(calm_records, "calm_records", dt=dt)[0]
         shortest = min(len(time_base(record, "training_records")[0]) for record in training) * dt
         onsets = self.default_onsets_s(shortest) if pattern_onsets_s is None else list(pattern_onsets_s)
