@@ -312,33 +312,32 @@ def _convert(
     if not np.all(np.isfinite(raw)):
         row = int(np.argwhere(~np.isfinite(raw))[0][0])
         raise SimulationError(f"plan: the flight diverged (non-finite JSBSim state from t = {t[row]:.2f} s)")
-    columns = np.ascontiguousarray(raw.T)  # one transpose, then every operation is contiguous
-    p, q, r, u, v, w, phi, theta, psi, h, fx, fy, fz = columns[:13]
+    # Column views of the row-major log; each ufunc writes a fresh contiguous column (no transpose).
     to_deg = 180.0 / math.pi
-    columns[:3] *= to_deg  # p, q, r
-    columns[6:8] *= to_deg  # phi, theta
+    u, v, w, h = (raw[:, k].copy() for k in (3, 4, 5, 9))
+    speed = np.sqrt(u * u + v * v + w * w)
     inverse_mass = 1.0 / (mass_start + (mass_end - mass_start) * (t - t[0]) / max(float(t[-1] - t[0]), 1e-12))
-    columns[10:13] *= inverse_mass  # specific forces
+    psi = raw[:, 8]
     clean = {
-        "p": p,
-        "q": q,
-        "r": r,
-        "beta": np.arctan2(v, np.hypot(u, w)) * to_deg,
+        "p": raw[:, 0] * to_deg,
+        "q": raw[:, 1] * to_deg,
+        "r": raw[:, 2] * to_deg,
+        "beta": np.arcsin(v / speed) * to_deg,  # = atan2(v, hypot(u, w)), one pass cheaper
         "alpha": np.arctan2(w, u) * to_deg,
         "u": u,
         "v": v,
         "w": w,
-        "phi": phi,
-        "theta": theta,
+        "phi": raw[:, 6] * to_deg,
+        "theta": raw[:, 7] * to_deg,
         "psi": (np.unwrap(psi) if np.any(np.abs(np.diff(psi)) > math.pi) else psi) * to_deg,
-        "vt_kt": np.sqrt(u * u + v * v + w * w) * (1.0 / KT_TO_FPS),
+        "vt_kt": speed * (1.0 / KT_TO_FPS),
         "h": h,
-        "ax": fx,
-        "ay": fy,
-        "az": fz,
+        "ax": raw[:, 10] * inverse_mass,  # specific forces
+        "ay": raw[:, 11] * inverse_mass,
+        "az": raw[:, 12] * inverse_mass,
     }
     if sensor_signal is not None:
-        clean[sensor_signal] = columns[13]
+        clean[sensor_signal] = raw[:, 13].copy()
     return clean
 
 
