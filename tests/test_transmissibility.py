@@ -399,6 +399,17 @@ def test_save_load_round_trip_reproduces_residuals_exactly(tmp_path):
     stream = af.OnlineMonitor(loaded, w=10)
     steps = [stream.update(v_in[k], v_out[k]) for k in range(60)]
     assert steps[-1].residual == pytest.approx(model.residual(v_in, v_out)[59 - 20], rel=1e-12)
+    rebuilt = af.Transmissibility.from_dict(json.loads(json.dumps(model.to_dict())))
+    np.testing.assert_array_equal(rebuilt.residual(v_in, v_out), model.residual(v_in, v_out))
+    broken = model.to_dict()
+    broken["lags"] = broken["lags"][1:]
+    with pytest.raises(ConfigurationError, match=r"^content: lags disagree"):
+        af.Transmissibility.from_dict(broken)
+    del broken["coefficients"]
+    with pytest.raises(ConfigurationError, match=r"^content: missing key 'coefficients'"):
+        af.Transmissibility.from_dict(broken)
+    with pytest.raises(ConfigurationError, match=r"^content: expected a mapping"):
+        af.Transmissibility.from_dict([1, 2])
 
 
 def test_loading_bad_files_raises_model_file_errors(tmp_path):

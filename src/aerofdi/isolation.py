@@ -296,10 +296,8 @@ def _model_from_dict(spec: ResidualSpec, content: Any) -> Transmissibility | Non
     if not isinstance(content, Mapping):
         raise ConfigurationError(f"models: the FIR residual {spec.name!r} needs its fitted model")
     try:
-        model = Transmissibility._from_dict(dict(content))
-    except KeyError as exc:
-        raise ConfigurationError(f"models: the model of {spec.name!r} lacks {exc}") from None
-    except (TypeError, ValueError) as exc:
+        model = Transmissibility.from_dict(content)
+    except ConfigurationError as exc:
         raise ConfigurationError(f"models: the model of {spec.name!r} is corrupt ({exc})") from None
     if model.input_names != list(spec.inputs) or model.output_names != [spec.output]:
         raise ConfigurationError(

@@ -37,6 +37,7 @@ import json
 import math
 import os
 import warnings
+from collections.abc import Mapping
 from typing import Any, Literal, Self
 
 import numpy as np
@@ -703,6 +704,24 @@ class Transmissibility:
         except (KeyError, TypeError, ValueError) as exc:
             problem = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
             raise ModelFileError(f"path: {where!r} is a corrupt transmissibility model ({problem})") from exc
+
+    @classmethod
+    def from_dict(cls, content: Mapping[str, Any]) -> Transmissibility:
+        """The model :meth:`to_dict` describes (its inverse: the part of :meth:`load` after the file).
+
+        Raises
+        ------
+        ConfigurationError
+            Not a mapping, a missing key or inconsistent content (shapes, lags, non-finite coefficients).
+        """
+        if not isinstance(content, Mapping):
+            raise ConfigurationError(f"content: expected a mapping (to_dict), got {type(content).__name__}")
+        try:
+            return cls._from_dict(dict(content))
+        except KeyError as exc:
+            raise ConfigurationError(f"content: missing key {exc}") from None
+        except (TypeError, ValueError) as exc:
+            raise ConfigurationError(f"content: {exc}") from None
 
     @classmethod
     def _from_dict(cls, content: dict[str, Any]) -> Transmissibility:
