@@ -335,3 +335,26 @@ def test_command_line_fits_and_runs_on_files(monitor, flights, tmp_path) -> None
     )
     assert same.exit_code == 1
     assert "also a training flight" in same.output
+
+
+def test_patterns_ignore_onsets_where_the_healthy_flight_already_alarms(monitor, flights) -> None:
+    """Thresholds from flights unlike the training ones must not turn healthy alarms into patterns."""
+    trial = copy.deepcopy(monitor)
+    states = [trial.state(record) for record in flights["training"]]
+    onsets = trial.default_onsets_s(150.0)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", CalibrationWarning)  # the monitor's own thresholds: none left out
+        assert trial.learn(states, onsets_s=onsets) == monitor.bank.patterns
+        later_only = trial.learn(states, onsets_s=onsets[1:])
+    # a healthy excursion of the p statistic 10 s after the first onset, on both training flights
+    spiked = copy.deepcopy(states)
+    index = trial.names.index("p")
+    for state in spiked:
+        state.statistic[round((onsets[0] + 10.0) / trial.dt), index] = 1e6
+    with pytest.warns(
+        CalibrationWarning, match=r"^states: 2 of 6 reference-fault onsets left out .*\(residuals p\)"
+    ):
+        assert trial.learn(spiked, onsets_s=onsets) == later_only
+    trial.thresholds = [replace(th, value=1e-9) for th in trial.thresholds]
+    with pytest.raises(InsufficientDataError, match=r"^states: every training record alarms"):
+        trial.learn(states, onsets_s=onsets)

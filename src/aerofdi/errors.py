@@ -123,4 +123,5 @@ class ExcitationWarning(AerofdiWarning):
 
 
 class CalibrationWarning(AerofdiWarning):
-    """Too few healthy calibration flights for the requested false-alarm rate to be trusted."""
+    """Calibration that cannot be trusted: too few healthy calibration flights for the requested
+    false-alarm rate, or healthy training flights that already exceed the calibrated thresholds."""

@@ -55,6 +55,7 @@ Examples
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -65,6 +66,7 @@ from aerofdi._columns import column, time_base
 from aerofdi._validate import as_float_array, as_int, as_positive_float
 from aerofdi.detection import Threshold
 from aerofdi.errors import (
+    CalibrationWarning,
     ConfigurationError,
     InputValueError,
     InsufficientDataError,
@@ -916,17 +918,65 @@ def learn_patterns(
     -------
     dict
         Sensor -> {fired set (residual indices): count}; also stored in ``bank.patterns``.
+
+    Warns
+    -----
+    CalibrationWarning
+        The healthy record alone exceeds a threshold within the horizon of some onsets (the thresholds
+        were calibrated on flights unlike the training ones): those onsets are left out, since what fired
+        there says nothing about the fault.
+
+    Raises
+    ------
+    InsufficientDataError
+        Every onset of every record alarms without a fault: no pattern can be learned.
     """
     step = as_positive_float("dt", dt)
     horizon = round(as_positive_float("horizon_s", horizon_s) / step)
+    clean: list[list[int]] = []
+    contaminated: dict[str, int] = {}
+    for state in states:
+        kept = []
+        for onset in onsets:
+            first = onset - bank.latency - 2
+            healthy = isolate(
+                state.statistic[first : onset + horizon],
+                thresholds,
+                bank,
+                dt=step,
+                hold_s=hold_s,
+                level=level,
+                start=onset - bank.latency - first,
+            )
+            if healthy.alarm_index is None:
+                kept.append(onset)
+            for name in healthy.fired:
+                contaminated[name] = contaminated.get(name, 0) + 1
+        clean.append(kept)
+    total = len(states) * len(onsets)
+    left_out = total - sum(len(kept) for kept in clean)
+    if left_out == total:
+        raise InsufficientDataError(
+            f"states: every training record alarms without a fault within {horizon_s:g} s of every onset "
+            f"(residuals {', '.join(sorted(contaminated))}): the thresholds do not fit these flights — "
+            "calibrate on healthy flights like the training ones (same manoeuvres, same sensors' noise)"
+        )
+    if left_out:
+        warnings.warn(
+            f"states: {left_out} of {total} reference-fault onsets left out of the patterns: the healthy "
+            f"record alone exceeds the thresholds there (residuals {', '.join(sorted(contaminated))}); the "
+            "calibration flights do not cover the training manoeuvres",
+            CalibrationWarning,
+            stacklevel=2,
+        )
     patterns: dict[str, dict[frozenset[int], int]] = {}
     for sensor, makers in references.items():
         if sensor not in bank.sensors:
             raise UnknownSignalError(f"references: {sensor!r} is read by no residual of the bank")
         counts: dict[frozenset[int], int] = {}
-        for state in states:
+        for state, kept in zip(states, clean, strict=True):
             t = state.record["t"]
-            for onset in onsets:
+            for onset in kept:
                 for make in makers:
                     fault = make(float(t[onset]))
                     first, statistic = fault_statistic(

@@ -785,7 +785,10 @@ class IsolationMonitor:
             say(f"training flight {index + 1}/{len(training)}", 0.5 + 0.2 * index / len(training))
             states.append(self.state(record, what=f"training_records[{index}]"))
         say("learning the fault patterns", 0.7)
-        self.learn(states, onsets_s=onsets, scales=scales)
+        try:
+            self.learn(states, onsets_s=onsets, scales=scales)
+        except InsufficientDataError as exc:
+            raise InsufficientDataError(f"training_records: {exc}".replace(": states:", ":")) from None
         self.training = {
             "flights": len(training),
             "calm_flights": len(calm),
