@@ -57,7 +57,6 @@ Examples
 from __future__ import annotations
 
 import copy
-import json
 import math
 import os
 import warnings
@@ -67,17 +66,15 @@ from typing import Any
 
 import numpy as np
 
-from aerofdi._atomic import atomic_write_text
 from aerofdi._columns import column_names, time_base
+from aerofdi._model_file import read_model_file, write_model_file
 from aerofdi._validate import as_int, as_positive_float
 from aerofdi.detection import Threshold
 from aerofdi.errors import (
-    AerofdiError,
     CalibrationWarning,
     ConfigurationError,
     InputValueError,
     InsufficientDataError,
-    ModelFileError,
     NotExcitedError,
     ShapeError,
     TimeBaseError,
@@ -994,13 +991,7 @@ class IsolationMonitor:
         ModelFileError
             The file cannot be written.
         """
-        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
-        try:
-            atomic_write_text(path, text + "\n", error=ModelFileError)
-        except ModelFileError:
-            raise
-        except OSError as exc:
-            raise ModelFileError(f"path: cannot write {str(path)!r} ({exc})") from exc
+        write_model_file(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> IsolationMonitor:
@@ -1012,27 +1003,10 @@ class IsolationMonitor:
             Unreadable, not JSON, not an aerofdi isolation monitor, a newer format version, or
             inconsistent content (the message names the file and the problem).
         """
-        where = str(path)
-        try:
-            with open(path, encoding="utf-8") as handle:
-                text = handle.read()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelFileError(f"path: cannot read {where!r} ({exc})") from exc
-        try:
-            content = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ModelFileError(f"path: {where!r} is not a JSON file ({exc})") from exc
-        if not isinstance(content, dict) or content.get("format") != FORMAT_NAME:
-            raise ModelFileError(
-                f"path: {where!r} is not an aerofdi isolation monitor (no format {FORMAT_NAME!r})"
-            )
-        version = content.get("format_version")
-        if not isinstance(version, int) or isinstance(version, bool) or not 1 <= version <= FORMAT_VERSION:
-            raise ModelFileError(
-                f"path: {where!r} has format_version {version!r}; this aerofdi reads 1..{FORMAT_VERSION}"
-            )
-        try:
-            return cls.from_dict(content)
-        except (KeyError, TypeError, ValueError, AerofdiError) as exc:
-            problem = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
-            raise ModelFileError(f"path: {where!r} is a corrupt isolation monitor ({problem})") from exc
+        return read_model_file(
+            path,
+            format_name=FORMAT_NAME,
+            format_version=FORMAT_VERSION,
+            kind="isolation monitor",
+            build=cls.from_dict,
+        )

@@ -33,7 +33,6 @@ Examples
 
 from __future__ import annotations
 
-import json
 import math
 import os
 import warnings
@@ -42,8 +41,8 @@ from typing import Any, Literal, Self
 
 import numpy as np
 
-from aerofdi._atomic import atomic_write_text
 from aerofdi._fir import incomplete_windows, predict_rows
+from aerofdi._model_file import read_model_file, write_model_file
 from aerofdi._normal_equations import EquilibratedCholesky, LaggedProducts, normal_equations
 from aerofdi._regularization import PriorSolver
 from aerofdi._validate import as_float_array, as_int, as_positive_float, as_signal_block
@@ -51,7 +50,6 @@ from aerofdi.errors import (
     ConfigurationError,
     IllConditionedWarning,
     InsufficientDataError,
-    ModelFileError,
     NonFiniteError,
     NotExcitedError,
     ShapeError,
@@ -662,13 +660,7 @@ class Transmissibility:
         ModelFileError
             The file cannot be written.
         """
-        text = json.dumps(self.to_dict(), indent=1, allow_nan=False)
-        try:
-            atomic_write_text(path, text + "\n", error=ModelFileError)
-        except ModelFileError:
-            raise
-        except OSError as exc:
-            raise ModelFileError(f"path: cannot write {str(path)!r} ({exc})") from exc
+        write_model_file(path, self.to_dict())
 
     @classmethod
     def load(cls, path: str | os.PathLike[str]) -> Transmissibility:
@@ -680,30 +672,13 @@ class Transmissibility:
             Unreadable file, not JSON, not an aerofdi transmissibility model, a newer format version, or
             inconsistent content (the message names the file and the problem).
         """
-        where = str(path)
-        try:
-            with open(path, encoding="utf-8") as handle:
-                text = handle.read()
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ModelFileError(f"path: cannot read {where!r} ({exc})") from exc
-        try:
-            content = json.loads(text)
-        except json.JSONDecodeError as exc:
-            raise ModelFileError(f"path: {where!r} is not a JSON file ({exc})") from exc
-        if not isinstance(content, dict) or content.get("format") != FORMAT_NAME:
-            raise ModelFileError(
-                f"path: {where!r} is not an aerofdi transmissibility model (no format {FORMAT_NAME!r})"
-            )
-        version = content.get("format_version")
-        if not isinstance(version, int) or version > FORMAT_VERSION or version < 1:
-            raise ModelFileError(
-                f"path: {where!r} has format_version {version!r}; this aerofdi reads 1..{FORMAT_VERSION}"
-            )
-        try:
-            return cls._from_dict(content)
-        except (KeyError, TypeError, ValueError) as exc:
-            problem = f"missing key {exc}" if isinstance(exc, KeyError) else str(exc)
-            raise ModelFileError(f"path: {where!r} is a corrupt transmissibility model ({problem})") from exc
+        return read_model_file(
+            path,
+            format_name=FORMAT_NAME,
+            format_version=FORMAT_VERSION,
+            kind="transmissibility model",
+            build=cls._from_dict,
+        )
 
     @classmethod
     def from_dict(cls, content: Mapping[str, Any]) -> Transmissibility:
