@@ -7,15 +7,17 @@ so a user sees at once which argument is wrong and why.
 from __future__ import annotations
 
 import numbers
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import numpy as np
 
-from aerofdi.errors import InputValueError, NonFiniteError, ShapeError
+from aerofdi.errors import ConfigurationError, InputValueError, NonFiniteError, ShapeError
 
 __all__ = [
     "as_float_array",
     "as_int",
+    "as_mapping",
     "as_markov",
     "as_positive_float",
     "as_signal_block",
@@ -171,3 +173,13 @@ def as_state_space(
     if D.shape != (p, m):
         raise ShapeError(f"D: expected shape ({p}, {m}) (outputs from C, inputs from B), got shape {D.shape}")
     return A, B, C, D
+
+
+def as_mapping(name: str, value: Any, keys: Sequence[str] = ()) -> Mapping[str, Any]:
+    """A description read by a ``from_dict``: a mapping that holds ``keys`` (else ConfigurationError)."""
+    if not isinstance(value, Mapping):
+        raise ConfigurationError(f"{name}: expected an object, got {type(value).__name__}")
+    missing = [key for key in keys if key not in value]
+    if missing:
+        raise ConfigurationError(f"{name}: missing {', '.join(missing)}")
+    return value

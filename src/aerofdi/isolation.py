@@ -63,7 +63,7 @@ from typing import Any
 import numpy as np
 
 from aerofdi._columns import column, time_base
-from aerofdi._validate import as_float_array, as_int, as_positive_float
+from aerofdi._validate import as_float_array, as_int, as_mapping, as_positive_float
 from aerofdi.detection import Threshold
 from aerofdi.errors import (
     CalibrationWarning,
@@ -216,7 +216,7 @@ class ResidualSpec:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> ResidualSpec:
         """Inverse of :meth:`to_dict` (checked like the constructor)."""
-        content = _mapping("data", data, ("output", "inputs", "r", "d", "kind", "cutoff_hz"))
+        content = as_mapping("data", data, ("output", "inputs", "r", "d", "kind", "cutoff_hz"))
         inputs = content["inputs"]
         if not isinstance(inputs, list | tuple) or not all(isinstance(name, str) for name in inputs):
             raise ConfigurationError(f"inputs: expected a list of signal names, got {inputs!r}")
@@ -277,16 +277,6 @@ AIR_ANGLE_FIR: tuple[ResidualSpec, ...] = (
     ResidualSpec("beta", (*KINEMATIC_SENSORS, "ay", "phi", "theta", "vt_kt"), r=300, d=25),
     ResidualSpec("alpha", (*KINEMATIC_SENSORS, "az", "ax", "phi", "theta", "vt_kt", "h_rate"), r=50, d=25),
 )
-
-
-def _mapping(name: str, value: Any, keys: Sequence[str]) -> Mapping[str, Any]:
-    """A description read by a ``from_dict``: a mapping holding ``keys``."""
-    if not isinstance(value, Mapping):
-        raise ConfigurationError(f"{name}: expected an object, got {type(value).__name__}")
-    missing = [key for key in keys if key not in value]
-    if missing:
-        raise ConfigurationError(f"{name}: missing {', '.join(missing)}")
-    return value
 
 
 def _model_from_dict(spec: ResidualSpec, content: Any) -> Transmissibility | None:
@@ -720,7 +710,7 @@ class ResidualBank:
             Not a bank description, or an inconsistent one (models for other residuals, patterns naming
             sensors or residuals the bank does not have); the message says which field.
         """
-        content = _mapping("data", data, ("specs", "force_parameters", "models", "patterns"))
+        content = as_mapping("data", data, ("specs", "force_parameters", "models", "patterns"))
         specs = content["specs"]
         if not isinstance(specs, list):
             raise ConfigurationError("specs: expected a list of residual descriptions")
@@ -754,7 +744,7 @@ class ResidualBank:
                 raise ConfigurationError(f"patterns: the entry of {sensor!r} is not a list")
             counts: dict[frozenset[int], int] = {}
             for entry in entries:
-                item = _mapping(f"patterns.{sensor}", entry, ("fired", "count"))
+                item = as_mapping(f"patterns.{sensor}", entry, ("fired", "count"))
                 fired = bank._fired_indices(item["fired"])
                 if fired in counts:
                     raise ConfigurationError(f"patterns: {sensor!r} lists the set {item['fired']} twice")
@@ -933,21 +923,19 @@ def learn_patterns(
     """
     step = as_positive_float("dt", dt)
     horizon = round(as_positive_float("horizon_s", horizon_s) / step)
+
+    def judge(statistic: np.ndarray, first: int, onset: int) -> IsolationResult:
+        """The decision on a window starting at sample ``first``, alarms counted from the onset on."""
+        start = onset - bank.latency - first
+        return isolate(statistic, thresholds, bank, dt=step, hold_s=hold_s, level=level, start=start)
+
     clean: list[list[int]] = []
     contaminated: dict[str, int] = {}
     for state in states:
         kept = []
         for onset in onsets:
-            first = onset - bank.latency - 2
-            healthy = isolate(
-                state.statistic[first : onset + horizon],
-                thresholds,
-                bank,
-                dt=step,
-                hold_s=hold_s,
-                level=level,
-                start=onset - bank.latency - first,
-            )
+            first = onset - bank.latency - 2  # as fault_statistic's window
+            healthy = judge(state.statistic[first : onset + horizon], first, onset)
             if healthy.alarm_index is None:
                 kept.append(onset)
             for name in healthy.fired:
@@ -982,15 +970,7 @@ def learn_patterns(
                     first, statistic = fault_statistic(
                         bank, detector, state, sensor, fault.apply, onset, onset + horizon
                     )
-                    result = isolate(
-                        statistic,
-                        thresholds,
-                        bank,
-                        dt=step,
-                        hold_s=hold_s,
-                        level=level,
-                        start=onset - bank.latency - first,
-                    )
+                    result = judge(statistic, first, onset)
                     if result.alarm_index is None:
                         continue
                     fired = frozenset(bank.names.index(name) for name in result.fired)

@@ -55,7 +55,7 @@ import numpy as np
 import scipy.linalg
 import scipy.signal
 
-from aerofdi._validate import as_float_array, as_int, as_positive_float
+from aerofdi._validate import as_float_array, as_int, as_mapping, as_positive_float
 from aerofdi.detection import Threshold, calibrate_threshold
 from aerofdi.errors import (
     ConfigurationError,
@@ -111,16 +111,6 @@ def _block(name: str, value: Any) -> np.ndarray:
     if np.isinf(array).any():
         raise NonFiniteError(f"{name}: contains infinity (NaN marks a missing sample)")
     return array
-
-
-def _mapping(name: str, value: Any, keys: Sequence[str]) -> Mapping[str, Any]:
-    """A description read by a ``from_dict``: a mapping holding ``keys``."""
-    if not isinstance(value, Mapping):
-        raise InputValueError(f"{name}: expected an object, got {type(value).__name__}")
-    missing = [key for key in keys if key not in value]
-    if missing:
-        raise InputValueError(f"{name}: missing {', '.join(missing)}")
-    return value
 
 
 def _missing_in_window(missing: np.ndarray, width: int) -> np.ndarray:
@@ -333,7 +323,7 @@ class ARWhitener:
         InputValueError
             Not a whitener description, or ``order`` disagrees with the coefficients.
         """
-        content = _mapping("data", data, ("coefficients", "sigma"))
+        content = as_mapping("data", data, ("coefficients", "sigma"))
         whitener = cls(
             np.asarray(content["coefficients"], dtype=float),
             content["sigma"],
@@ -432,7 +422,7 @@ class MatchedFilterBank:
     @classmethod
     def from_dict(cls, data: Mapping[str, Any]) -> MatchedFilterBank:
         """Inverse of :meth:`to_dict` (the same templates, bit for bit: they are recomputed alike)."""
-        content = _mapping("data", data, ("windows", "shapes"))
+        content = as_mapping("data", data, ("windows", "shapes"))
         whitener = content.get("whitener")
         return cls(
             tuple(content["windows"]),
@@ -838,7 +828,7 @@ class SequentialDetector:
         InputValueError
             Not a detector description (the message says which field is wrong).
         """
-        content = _mapping("data", data, ("names", "mean_window", "channels"))
+        content = as_mapping("data", data, ("names", "mean_window", "channels"))
         channels = content["channels"]
         names = content["names"]
         if not isinstance(channels, list) or not channels:
@@ -850,7 +840,7 @@ class SequentialDetector:
         whiteners = []
         banks = []
         for index, channel in enumerate(channels):
-            entry = _mapping(f"data.channels[{index}]", channel, ("whitener", "windows", "shapes"))
+            entry = as_mapping(f"data.channels[{index}]", channel, ("whitener", "windows", "shapes"))
             whitener = ARWhitener.from_dict(entry["whitener"])
             whiteners.append(whitener)
             banks.append(MatchedFilterBank(tuple(entry["windows"]), tuple(entry["shapes"]), whitener, window))
