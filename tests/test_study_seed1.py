@@ -232,6 +232,19 @@ def test_report_section_writes_the_figures(study, tmp_path):
     assert "FORWARD window" in text
     assert "trailing" in text
     assert f"{result.threshold.value:.4g}" in text
+    assert "trained on a single-frequency excitation" in text  # issue 6: the check, in the report
+
+
+def test_excitation_check_says_the_paper_training_is_one_frequency_one_direction(study):
+    result, _ = study
+    check = result.summary()["excitation_check"]
+    assert check["names"] == list(result.settings.inputs)
+    assert check["single_frequency"]
+    assert check["frequency_groups"] == 1
+    low, high = (float(v) for v in check["warnings"][0].split("within ")[1].split(" Hz")[0].split("-"))
+    assert low <= 30.0 / 360.0 <= high  # paper 1's Omega = 30 deg/s = 0.0833 Hz
+    assert check["independent_directions"] == 1  # three surfaces at fixed ratios: one direction
+    assert any("move together" in text for text in check["warnings"])
 
 
 def test_noise_only_level_matches_monte_carlo():

@@ -386,6 +386,23 @@ def add_seed1_section(result: Seed1Result, report: Any) -> None:
         ],
         caption="False alarms with the calibrated threshold",
     )
+    excitation = result.excitation
+    if excitation:
+        report.paragraph(
+            f"Excitation check of the training span ({', '.join(excitation['names'])}, "
+            f"aerofdi.check_excitation): 90 % of the pseudo-input power lies in {excitation['lines_90']} "
+            f"frequency bin(s) of {excitation['resolution_hz']:.3g} Hz ({excitation['frequency_groups']} "
+            f"peak(s)), {excitation['independent_directions']} independent excitation direction(s)"
+            + (
+                f", normal equations' condition number {excitation['condition_number']:.3g}. "
+                if excitation.get("condition_number") is not None
+                else ". "
+            )
+            + (" ".join(excitation["warnings"]) if excitation["warnings"] else "No warning.")
+            + " Models that hold on other manoeuvres: aerofdi fit --inputs auto on a broadband flight "
+            "(docs/transmissibility-models.md).",
+            note=bool(excitation["warnings"]),
+        )
     if transfer["flights"]:
         report.paragraph(
             f"Transfer check: on {len(transfer['flights'])} flights of the shipped {transfer['scenario']} "

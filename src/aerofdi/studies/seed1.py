@@ -64,6 +64,7 @@ from aerofdi._json import jsonable
 from aerofdi._validate import as_int, as_positive_float
 from aerofdi.detection import Threshold, calibrate_threshold, evaluate_detection
 from aerofdi.errors import ConfigurationError, InputValueError
+from aerofdi.excitation_check import check_excitation
 from aerofdi.faults import Fault, noise_std
 from aerofdi.residuals import windowed_norm
 from aerofdi.transmissibility import Transmissibility
@@ -411,6 +412,8 @@ class Seed1Result:
     record : pandas.DataFrame or None
         The healthy paper flight itself (all columns, ``*_true`` included).
     runtime_s : float
+    excitation : dict
+        :func:`aerofdi.check_excitation` of the training span (JSON-ready; issue 6).
     """
 
     settings: Seed1Settings
@@ -427,6 +430,7 @@ class Seed1Result:
     flight: dict[str, Any] = field(default_factory=dict)
     record: Any = field(default=None, repr=False)
     runtime_s: float = 0.0
+    excitation: dict[str, Any] = field(default_factory=dict)
 
     def case(self, sensor: str | None) -> dict[str, Any]:
         """The case of a drift on ``sensor`` (``None``: the healthy case)."""
@@ -498,6 +502,7 @@ class Seed1Result:
             "settings": settings,
             "validation": dict(self.validation),
             "false_alarms": dict(self.false_alarms),
+            "excitation_check": dict(self.excitation),
             "transfer_check": {
                 **self.transfer,
                 "flights": [dict(item) for item in self.transfer.get("flights", [])],
@@ -623,6 +628,10 @@ def run_seed1(settings: Seed1Settings | None = None, *, progress: Progress | Non
         w=s.w,
     )
     model.validate(u[v0 : v1 + 1], y[v0 : v1 + 1], w=s.w)
+    # issue 6: what the training data excite, said in plain words (no warning: the study is the paper's)
+    excitation = check_excitation(
+        u[t0 : t1 + 1], dt=dt, names=list(s.inputs), r=s.r, d=s.d, warn=False
+    ).to_dict()
     residual = model.residual(u, y)
     validation = _validation(s, record, model, residual)
 
@@ -749,6 +758,7 @@ def run_seed1(settings: Seed1Settings | None = None, *, progress: Progress | Non
         prediction=prediction,
         flight=flight,
         record=record,
+        excitation=excitation,
     )
     result.runtime_s = time.perf_counter() - started
     _report(progress, "seed1: done", 1.0)
