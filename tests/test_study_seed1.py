@@ -232,7 +232,7 @@ def test_report_section_writes_the_figures(study, tmp_path):
     assert "FORWARD window" in text
     assert "trailing" in text
     assert f"{result.threshold.value:.4g}" in text
-    assert "trained on a single-frequency excitation" in text  # issue 6: the check, in the report
+    assert "Trained on a single-frequency excitation" in text  # issue 6: the check, in the report
 
 
 def test_excitation_check_says_the_paper_training_is_one_frequency_one_direction(study):

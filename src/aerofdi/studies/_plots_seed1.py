@@ -398,7 +398,10 @@ def add_seed1_section(result: Seed1Result, report: Any) -> None:
                 if excitation.get("condition_number") is not None
                 else ". "
             )
-            + (" ".join(excitation["warnings"]) if excitation["warnings"] else "No warning.")
+            + (
+                " ".join(text[:1].upper() + text[1:].rstrip(".") + "." for text in excitation["warnings"])
+                or "No warning."
+            )
             + " Models that hold on other manoeuvres: aerofdi fit --inputs auto on a broadband flight "
             "(docs/transmissibility-models.md).",
             note=bool(excitation["warnings"]),
