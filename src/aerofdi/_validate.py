@@ -6,6 +6,7 @@ so a user sees at once which argument is wrong and why.
 
 from __future__ import annotations
 
+import math
 import numbers
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -15,6 +16,7 @@ import numpy as np
 from aerofdi.errors import ConfigurationError, InputValueError, NonFiniteError, ShapeError
 
 __all__ = [
+    "as_finite_float",
     "as_float_array",
     "as_int",
     "as_mapping",
@@ -64,6 +66,19 @@ def as_int(name: str, value: Any, minimum: int | None = None, maximum: int | Non
     if maximum is not None and value > maximum:
         raise InputValueError(f"{name}: must be <= {maximum}, got {value}")
     return value
+
+
+def as_finite_float(name: str, value: Any) -> float:
+    """Return ``value`` as a finite float (booleans, non-numbers, NaN and infinities are refused)."""
+    if isinstance(value, bool):
+        raise InputValueError(f"{name}: expected a number, got {value!r}")
+    try:
+        number = float(value)
+    except (TypeError, ValueError):
+        raise InputValueError(f"{name}: expected a number, got {value!r}") from None
+    if not math.isfinite(number):
+        raise InputValueError(f"{name}: must be finite, got {value!r}")
+    return number
 
 
 def as_positive_float(name: str, value: Any, *, allow_zero: bool = False) -> float:

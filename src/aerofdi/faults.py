@@ -42,7 +42,7 @@ from typing import Any
 
 import numpy as np
 
-from aerofdi._validate import as_float_array, check_finite
+from aerofdi._validate import as_finite_float, as_float_array, check_finite
 from aerofdi.errors import ConfigurationError, InputValueError, NotExcitedError, ShapeError
 
 __all__ = [
@@ -92,14 +92,7 @@ def _time_and_signal(t: Any, x: Any) -> tuple[np.ndarray, np.ndarray]:
 
 
 def _number(name: str, value: Any, *, positive: bool = False, nonnegative: bool = False) -> float:
-    if isinstance(value, bool):
-        raise InputValueError(f"{name}: expected a number, got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputValueError(f"{name}: expected a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise InputValueError(f"{name}: must be finite, got {value!r}")
+    number = as_finite_float(name, value)
     if positive and number <= 0:
         raise InputValueError(f"{name}: must be > 0, got {value!r}")
     if nonnegative and number < 0:

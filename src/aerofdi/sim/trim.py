@@ -12,6 +12,7 @@ from collections.abc import Mapping
 from dataclasses import asdict, dataclass, field
 from typing import TYPE_CHECKING, Any
 
+from aerofdi._validate import as_finite_float
 from aerofdi.errors import InputValueError, TrimFailureError
 from aerofdi.sim import _jsbsim
 
@@ -22,18 +23,6 @@ __all__ = ["KT_TO_FPS", "TrimCondition", "TrimResult", "trim"]
 
 #: Feet per second in one knot (1852 m / 3600 s / 0.3048 m).
 KT_TO_FPS = 1852.0 / 3600.0 / 0.3048
-
-
-def _finite(name: str, value: Any) -> float:
-    if isinstance(value, bool):
-        raise InputValueError(f"{name}: expected a number, got {value!r}")
-    try:
-        number = float(value)
-    except (TypeError, ValueError):
-        raise InputValueError(f"{name}: expected a number, got {value!r}") from None
-    if not math.isfinite(number):
-        raise InputValueError(f"{name}: must be finite, got {value!r}")
-    return number
 
 
 @dataclass(frozen=True)
@@ -62,7 +51,7 @@ class TrimCondition:
 
     def __post_init__(self) -> None:
         for name in ("altitude_ft", "airspeed_kt", "gamma_deg", "heading_deg"):
-            object.__setattr__(self, name, _finite(name, getattr(self, name)))
+            object.__setattr__(self, name, as_finite_float(name, getattr(self, name)))
         if self.altitude_ft <= 0:
             raise InputValueError(f"altitude_ft: must be > 0, got {self.altitude_ft}")
         if self.airspeed_kt <= 0:
