@@ -99,17 +99,8 @@ def parse_lags(text: str) -> tuple[int, int]:
     return -low, high
 
 
-def record_signals(record: Any, names: Sequence[str], what: str = "signals") -> np.ndarray:
-    """The named columns as a finite ``(N, len(names))`` float array.
-
-    Raises
-    ------
-    UnknownSignalError
-        A name the record does not have (the message lists the record's columns).
-    NonFiniteError
-        NaN or infinity in a requested column.
-    """
-    return signals(record, names, what)
+#: The named columns as a finite ``(N, len(names))`` array (:func:`aerofdi._columns.signals`).
+record_signals = signals
 
 
 def record_dt(record: Any) -> float:
