@@ -20,10 +20,9 @@ import numpy as np
 
 from aerofdi.detection import Threshold, alarm_onsets, calibrate_threshold
 from aerofdi.errors import CalibrationWarning
-from aerofdi.isolation import BankState, ResidualBank
+from aerofdi.isolation import BankState
 from aerofdi.isolation_monitor import DEFAULT_WINDOWS_S, IsolationMonitor
 from aerofdi.residuals import windowed_norm
-from aerofdi.sequential import SequentialDetector
 from aerofdi.transmissibility import Transmissibility
 
 __all__ = ["AerofdiMethod", "Outcome", "Paper1Method", "Paper1State", "block_maxima"]
@@ -185,30 +184,6 @@ class AerofdiMethod:
         }
         self.monitors: dict[int, IsolationMonitor] = {}
         self.monitor = IsolationMonitor(**self.settings)
-
-    @property
-    def bank(self) -> ResidualBank:
-        return self.monitor.bank
-
-    @property
-    def detector(self) -> SequentialDetector | None:
-        return self.monitor.detector
-
-    @property
-    def latency(self) -> int:
-        return self.monitor.latency
-
-    @property
-    def windows(self) -> tuple[int, ...]:
-        return self.monitor.windows
-
-    @property
-    def hold_s(self) -> float:
-        return self.monitor.hold_s
-
-    @property
-    def level(self) -> float:
-        return self.monitor.level
 
     @property
     def patterns(self) -> dict[int, dict[str, dict[frozenset[int], int]]]:

@@ -32,7 +32,7 @@ def calibration_entry(key: tuple[str, str], thresholds: dict[str, Any], aerofdi:
         },
         "aerofdi": {
             name: {"threshold": th.value, "calibration_max": th.parameters.get("observed_max")}
-            for name, th in zip(aerofdi.bank.names, thresholds["aerofdi"], strict=True)
+            for name, th in zip(aerofdi.monitor.bank.names, thresholds["aerofdi"], strict=True)
         },
     }
 
@@ -41,7 +41,7 @@ def patterns_entry(
     keys: list[tuple[str, str]], patterns: dict[int, Any], aerofdi: Any
 ) -> list[dict[str, Any]]:
     """Learned fault patterns per setting: sensor -> [[fired residuals], count] (JSON-ready)."""
-    names = aerofdi.bank.names
+    names = aerofdi.monitor.bank.names
     out = []
     for index, (excitation, turbulence) in enumerate(keys):
         table = {
@@ -67,7 +67,7 @@ def scenario_block(
     """The ``scenario`` part of ``detection.json``: everything needed to read and rerun the figures."""
     import aerofdi as af
 
-    detector = aerofdi.detector
+    detector = aerofdi.monitor.detector
     return {
         "benchmark": "aerofdi bench detection",
         "aerofdi_version": af.__version__,
@@ -121,23 +121,23 @@ def scenario_block(
                 "isolation": "none (isolated_correct is null)",
             },
             "aerofdi": {
-                "bank": aerofdi.bank.describe(),
-                "isolable_groups": {k: list(v) for k, v in aerofdi.bank.isolable_groups().items()},
+                "bank": aerofdi.monitor.bank.describe(),
+                "isolable_groups": {k: list(v) for k, v in aerofdi.monitor.bank.isolable_groups().items()},
                 "statistic": "per residual: 30-s running mean removed, AR(150) prewhitening (Yule-Walker on "
                 "the training flights' residuals), step and ramp matched filters over windows "
-                f"{list(aerofdi.windows)} samples, max |z|",
+                f"{list(aerofdi.monitor.windows)} samples, max |z|",
                 "detector": None if detector is None else detector.describe(),
                 "threshold": f"per residual, Gumbel law of per-flight maxima at "
-                f"{settings.far_per_hour:g}/{len(aerofdi.bank.names)} false alarms per flight hour "
+                f"{settings.far_per_hour:g}/{len(aerofdi.monitor.bank.names)} false alarms per flight hour "
                 "(union bound: the bank's rate is at most the target), from the calibration flights of "
                 + _SCOPES[settings.aerofdi_thresholds],
                 "isolation": f"alarm = first residual above its threshold; fired set = residuals above "
-                f"{aerofdi.level:g} x threshold within {aerofdi.hold_s:g} s; the decision names the only "
-                "sensor that explains the fired set: one of its learned fault patterns (reference faults "
-                "bias 10 noise stds and drift 2 noise stds per s, on every bank sensor, at 150, 250 and "
-                "350 s of the training flights of the same threshold group, share >= 5%), else undetermined; "
-                "every sensor of the bank is a hypothesis",
-                "alarm_time": f"t_k + {aerofdi.latency} dt",
+                f"{aerofdi.monitor.level:g} x threshold within {aerofdi.monitor.hold_s:g} s; the decision "
+                "names the only sensor that explains the fired set: one of its learned fault patterns "
+                "(reference faults bias 10 noise stds and drift 2 noise stds per s, on every bank sensor, "
+                "at 150, 250 and 350 s of the training flights of the same threshold group, share >= 5%), "
+                "else undetermined; every sensor of the bank is a hypothesis",
+                "alarm_time": f"t_k + {aerofdi.monitor.latency} dt",
             },
         },
         "calibration": calibration,

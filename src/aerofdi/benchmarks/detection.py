@@ -246,7 +246,7 @@ def _all_scales(reference: dict[str, np.ndarray], noise: Any, method: AerofdiMet
     """Per bank sensor, the size unit of the reference faults: its noise std (1% of its clean std if none)."""
     return {
         name: noise.std[name] if noise.std[name] > 0 else 0.01 * float(np.std(reference[name]))
-        for name in method.bank.sensors
+        for name in method.monitor.bank.sensors
     }
 
 
