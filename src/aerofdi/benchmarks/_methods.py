@@ -21,7 +21,7 @@ import numpy as np
 from aerofdi.detection import Threshold, alarm_onsets, calibrate_threshold
 from aerofdi.errors import CalibrationWarning
 from aerofdi.isolation import BankState
-from aerofdi.isolation_monitor import DEFAULT_WINDOWS_S, IsolationMonitor
+from aerofdi.isolation_monitor import IsolationMonitor
 from aerofdi.residuals import windowed_norm
 from aerofdi.transmissibility import Transmissibility
 
@@ -164,24 +164,9 @@ class AerofdiMethod:
 
     name = "aerofdi"
 
-    def __init__(
-        self,
-        *,
-        order: int = 150,
-        windows_s: Sequence[float] = DEFAULT_WINDOWS_S,
-        mean_window_s: float = 30.0,
-        skip_s: float = 25.0,
-        hold_s: float = 2.0,
-        level: float = 1.0,
-    ) -> None:
-        self.settings: dict[str, Any] = {
-            "order": order,
-            "windows_s": tuple(windows_s),
-            "mean_window_s": mean_window_s,
-            "skip_s": skip_s,
-            "hold_s": hold_s,
-            "level": level,
-        }
+    def __init__(self, **settings: Any) -> None:
+        """``settings``: keyword arguments of :class:`aerofdi.IsolationMonitor` (its defaults otherwise)."""
+        self.settings: dict[str, Any] = settings
         self.monitors: dict[int, IsolationMonitor] = {}
         self.monitor = IsolationMonitor(**self.settings)
 
