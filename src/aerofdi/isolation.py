@@ -880,6 +880,7 @@ def learn_patterns(
     horizon_s: float = 30.0,
     hold_s: float = 1.0,
     level: float = 1.0,
+    what: str = "states",
 ) -> dict[str, dict[frozenset[int], int]]:
     """Learn which residuals each sensor's faults actually fire (the effective signature).
 
@@ -903,6 +904,8 @@ def learn_patterns(
         Onset samples used on every record.
     horizon_s, hold_s, level
         As :func:`isolate` (faults not detected within ``horizon_s`` are not counted).
+    what : str
+        The records' name in warnings and errors (e.g. the caller's argument).
 
     Returns
     -------
@@ -945,13 +948,13 @@ def learn_patterns(
     left_out = total - sum(len(kept) for kept in clean)
     if left_out == total:
         raise InsufficientDataError(
-            f"states: every training record alarms without a fault within {horizon_s:g} s of every onset "
+            f"{what}: every training record alarms without a fault within {horizon_s:g} s of every onset "
             f"(residuals {', '.join(sorted(contaminated))}): the thresholds do not fit these flights — "
             "calibrate on healthy flights like the training ones (same manoeuvres, same sensors' noise)"
         )
     if left_out:
         warnings.warn(
-            f"states: {left_out} of {total} reference-fault onsets left out of the patterns: the healthy "
+            f"{what}: {left_out} of {total} reference-fault onsets left out of the patterns: the healthy "
             f"record alone exceeds the thresholds there (residuals {', '.join(sorted(contaminated))}); the "
             "calibration flights do not cover the training manoeuvres",
             CalibrationWarning,

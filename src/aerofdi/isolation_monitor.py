@@ -626,6 +626,7 @@ class IsolationMonitor:
         *,
         onsets_s: Sequence[float],
         scales: Mapping[str, float] | None = None,
+        what: str = "states",
     ) -> dict[str, dict[frozenset[int], int]]:
         """Learn the fault patterns (:func:`aerofdi.learn_patterns`) from reference faults.
 
@@ -638,6 +639,8 @@ class IsolationMonitor:
         scales : mapping, optional
             Sensor -> noise std, the unit of the reference faults (default :attr:`reference_scales`,
             else :meth:`estimate_scales` of the states' records).
+        what : str
+            The records' name in warnings and errors (``fit`` says ``training_records``).
         """
         self._require(thresholds=True)
         if not states:
@@ -681,6 +684,7 @@ class IsolationMonitor:
             horizon_s=self.pattern_horizon_s,
             hold_s=self.hold_s,
             level=self.level,
+            what=what,
         )
         self.reference_scales = units
         return patterns
@@ -782,10 +786,7 @@ class IsolationMonitor:
             say(f"training flight {index + 1}/{len(training)}", 0.5 + 0.2 * index / len(training))
             states.append(self.state(record, what=f"training_records[{index}]"))
         say("learning the fault patterns", 0.7)
-        try:
-            self.learn(states, onsets_s=onsets, scales=scales)
-        except InsufficientDataError as exc:
-            raise InsufficientDataError(f"training_records: {exc}".replace(": states:", ":")) from None
+        self.learn(states, onsets_s=onsets, scales=scales, what="training_records")
         self.training = {
             "flights": len(training),
             "calm_flights": len(calm),
