@@ -234,10 +234,10 @@ def fly(
     fdm = aircraft.fdm
     total = plan.t.shape[0]
     sensor = aircraft.engine.sensor_property
-    names = _LOGGED + ((sensor,) if sensor else ())
-    width = len(names)
-    nodes = [aircraft.node(name) for name in names]
-    get = type(nodes[0]).get_double_value  # unbound: map(get, nodes) is the fastest read loop
+    # Always 14 nodes, so that one spelled-out loop serves every aircraft: without an engine sensor the last
+    # one is the simulation clock, whose column is dropped.
+    nodes = [aircraft.node(name) for name in (*_LOGGED, sensor or "simulation/sim-time-sec")]
+    get = type(nodes[0]).get_double_value
     throttle_setters = [aircraft.node(p).set_double_value for p in aircraft.engine.throttle_properties]
     throttle = plan.chain["engine"].effective
     buffer = array.array("d")
@@ -248,7 +248,8 @@ def fly(
         try:
             plan.scenario.turbulence.configure(aircraft, plan.turbulence_seed)
             fdm["simulation/randomseed"] = float(plan.jsbsim_seed)
-            (set_da, to_da), (set_de, to_de), (set_dr, to_dr) = aircraft.surface_drives()
+            (set_da, to_da), (set_de, to_de), (set_dr, to_dr) = drives = aircraft.surface_drives()
+            setters = tuple(setter for setter, _ in drives)
             for setter in throttle_setters:
                 setter(float(throttle[0]))
             pre = plan.premanoeuvre_deg
@@ -259,38 +260,22 @@ def fly(
                 set_de(e)
                 set_dr(r)
                 run()
-            da_list = to_da(plan.chain["aileron"].effective).tolist()
-            de_list = to_de(plan.chain["elevator"].effective).tolist()
-            dr_list = to_dr(plan.chain["rudder"].effective).tolist()
-            set_da(da_list[0])
-            set_de(de_list[0])
-            set_dr(dr_list[0])
+            commands = (
+                to_da(plan.chain["aileron"].effective).tolist(),
+                to_de(plan.chain["elevator"].effective).tolist(),
+                to_dr(plan.chain["rudder"].effective).tolist(),
+            )
+            for setter, first in zip(setters, commands, strict=True):
+                setter(first[0])
             aircraft.evaluate()
             extend(map(get, nodes))
             mass_start = fdm["inertia/mass-slugs"]
-            throttle_varies = bool(np.any(throttle != throttle[0]))
-            throttle_list = throttle.tolist()
+            if np.any(throttle != throttle[0]):
+                run = _run_with_throttle(fdm, throttle_setters, throttle[1:].tolist())
             chunk = max(1, total // 200)
             for start in range(1, total, chunk):
                 stop = min(total, start + chunk)
-                if throttle_varies:
-                    for k in range(start, stop):
-                        set_da(da_list[k])
-                        set_de(de_list[k])
-                        set_dr(dr_list[k])
-                        for setter in throttle_setters:
-                            setter(throttle_list[k])
-                        run()
-                        extend(map(get, nodes))
-                else:
-                    for a, e, r in zip(
-                        da_list[start:stop], de_list[start:stop], dr_list[start:stop], strict=True
-                    ):
-                        set_da(a)
-                        set_de(e)
-                        set_dr(r)
-                        run()
-                        extend(map(get, nodes))
+                _step_and_log(run, setters, [c[start:stop] for c in commands], get, nodes, extend)
                 done = stop
                 if progress is not None:
                     progress(done, total)
@@ -302,8 +287,51 @@ def fly(
             raise SimulationError(f"plan: JSBSim failed near t = {at:.2f} s ({exc})") from None
     if progress is not None and total == 1:
         progress(1, 1)
-    raw = np.frombuffer(buffer, dtype=float).reshape(total, width)
+    raw = np.frombuffer(buffer, dtype=float).reshape(total, len(nodes))
     return _convert(raw, plan.t, mass_start, mass_end, aircraft.engine.sensor_signal)
+
+
+def _step_and_log(
+    run: Callable[[], object],
+    setters: Sequence[Callable[[float], object]],
+    commands: Sequence[Sequence[float]],
+    get: Callable[[Any], float],
+    nodes: Sequence[Any],
+    extend: Callable[[Iterable[float]], None],
+) -> None:
+    """For each row of ``commands``: set the three surface drives, step JSBSim once, log the 14 nodes.
+
+    This loop is the flight's cost floor, so the reads are spelled out: ``get(node)`` called from bytecode
+    is about 20 % cheaper per read than ``map(get, nodes)`` (``bench/simulate.py``: 1.24x instead of 1.31x
+    bare ``run()``), and a 14-tuple is the cheapest thing to hand to ``array.extend``.
+    """
+    p, q, r, u, v, w, phi, theta, psi, h, fx, fy, fz, engine = nodes
+    set_da, set_de, set_dr = setters
+    for da, de, dr in zip(*commands, strict=True):
+        set_da(da)
+        set_de(de)
+        set_dr(dr)
+        run()
+        extend(
+            (get(p), get(q), get(r), get(u), get(v), get(w), get(phi), get(theta), get(psi), get(h),
+             get(fx), get(fy), get(fz), get(engine))
+        )  # fmt: skip
+
+
+def _run_with_throttle(
+    fdm: Any, setters: Sequence[Callable[[float], object]], values: Sequence[float]
+) -> Callable[[], object]:
+    """``fdm.run`` preceded by setting the next throttle value on every engine (for engine-chain faults)."""
+    rows = iter(values)
+    run = fdm.run
+
+    def run_with_throttle() -> object:
+        value = next(rows)
+        for setter in setters:
+            setter(value)
+        return run()
+
+    return run_with_throttle
 
 
 def _convert(
