@@ -25,9 +25,9 @@ generator, the noise of each signal), so the same scenario and seed give the sam
 
 from __future__ import annotations
 
-import array
 import math
 import os
+import struct
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
@@ -240,8 +240,9 @@ def fly(
     get = type(nodes[0]).get_double_value
     throttle_setters = [aircraft.node(p).set_double_value for p in aircraft.engine.throttle_properties]
     throttle = plan.chain["engine"].effective
-    buffer = array.array("d")
-    extend = buffer.extend
+    # One row of 14 doubles per step, packed into a preallocated buffer (no per-value append).
+    row = struct.Struct(f"={len(nodes)}d")
+    buffer = bytearray(total * row.size)
     run = fdm.run
     done = 0
     with _jsbsim.quiet():
@@ -268,14 +269,24 @@ def fly(
             for setter, first in zip(setters, commands, strict=True):
                 setter(first[0])
             aircraft.evaluate()
-            extend(map(get, nodes))
+            row.pack_into(buffer, 0, *map(get, nodes))
             mass_start = fdm["inertia/mass-slugs"]
             if np.any(throttle != throttle[0]):
                 run = _run_with_throttle(fdm, throttle_setters, throttle[1:].tolist())
             chunk = max(1, total // 200)
             for start in range(1, total, chunk):
                 stop = min(total, start + chunk)
-                _step_and_log(run, setters, [c[start:stop] for c in commands], get, nodes, extend)
+                offsets = range(start * row.size, stop * row.size, row.size)
+                _step_and_log(
+                    run,
+                    setters,
+                    [c[start:stop] for c in commands],
+                    get,
+                    nodes,
+                    row.pack_into,
+                    buffer,
+                    offsets,
+                )
                 done = stop
                 if progress is not None:
                     progress(done, total)
@@ -297,24 +308,27 @@ def _step_and_log(
     commands: Sequence[Sequence[float]],
     get: Callable[[Any], float],
     nodes: Sequence[Any],
-    extend: Callable[[Iterable[float]], None],
+    pack_into: Callable[..., None],
+    buffer: bytearray,
+    offsets: Iterable[int],
 ) -> None:
     """For each row of ``commands``: set the three surface drives, step JSBSim once, log the 14 nodes.
 
-    This loop is the flight's cost floor, so the reads are spelled out: ``get(node)`` called from bytecode
-    is about 20 % cheaper per read than ``map(get, nodes)`` (``bench/simulate.py``: 1.24x instead of 1.31x
-    bare ``run()``), and a 14-tuple is the cheapest thing to hand to ``array.extend``.
+    This loop is the flight's cost floor (``bench/simulate.py``), so each step does as little as Python
+    allows: the reads are spelled out (``get(node)`` from bytecode is cheaper than ``map(get, nodes)``), and
+    their values go straight into ``buffer`` at the next offset through one ``struct`` call, with no tuple and
+    no growing array (``array.extend`` costs about 30 ns per value; ``pack_into`` about 10).
     """
     p, q, r, u, v, w, phi, theta, psi, h, fx, fy, fz, engine = nodes
     set_da, set_de, set_dr = setters
-    for da, de, dr in zip(*commands, strict=True):
+    for da, de, dr, offset in zip(*commands, offsets, strict=True):
         set_da(da)
         set_de(de)
         set_dr(dr)
         run()
-        extend(
-            (get(p), get(q), get(r), get(u), get(v), get(w), get(phi), get(theta), get(psi), get(h),
-             get(fx), get(fy), get(fz), get(engine))
+        pack_into(
+            buffer, offset, get(p), get(q), get(r), get(u), get(v), get(w), get(phi), get(theta), get(psi),
+            get(h), get(fx), get(fy), get(fz), get(engine)
         )  # fmt: skip
 
 
