@@ -13,9 +13,12 @@ Timed (load and trim excluded, medians of several repeats, same c172p model and 
 
 ``aerofdi flight`` (chain + stepping + logging + unit conversion) is what the <= 1.3x requirement is about;
 ``aerofdi total`` adds the sensor model and record assembly done after the run (:func:`make_record`).
-Times are CPU times of this process (the machine is shared). The floor is the logging itself: 14 property
-reads per step through JSBSim's Python API at ~70 ns each in the loop, about 19% of a 5.4 us c172p step
-here; the three command writes add ~1%, the vectorized chain and unit conversion ~4%.
+Times are CPU times of this process (the machine is shared). Where the ~20% goes (measured with this
+script's scenario, 5.5 us per bare c172p step): the stepping loop adds ~13% (three command writes, 14
+property reads spelled out as ``get(node)`` and packed into a preallocated buffer by one ``struct`` call per
+step; the reads alone are ~25 ns each outside the loop), and the vectorized chain, the excitation and the
+unit conversion ~6% (~17 ms per flight). Before the packing, ``array.extend`` of the 14 values cost more
+than the reads themselves and the ratio was 1.30-1.34x.
 
 Then parallel flights: :func:`aerofdi.sim.simulate_many` on 8 flights of 500 s with 1 and 2 processes
 (process start-up included; records returned through pickles, or written to Parquet by the workers).

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -408,3 +409,26 @@ def test_timing_convention_row_k_holds_state_at_tk_and_input_from_tk():
     p = record["p_true"].to_numpy()
     assert abs(p[k_aileron] - p[k_aileron - 1]) < 1e-6  # the state has not moved yet
     assert abs(p[k_aileron + 1] - p[k_aileron]) > 0.05  # deg/s: it moves over the next step
+
+
+def test_logged_rows_are_jsbsim_values_with_and_without_an_engine_sensor():
+    """The packed log holds what JSBSim reports; an aircraft without an engine sensor flies the same loop."""
+    scenario = Scenario(name="log", run=RunSettings(duration_s=3.0))
+    model = Aircraft("c172p")
+    plan = plan_flight(scenario, model, trim(model, scenario.trim))
+    clean = fly(model, plan)
+    assert clean["p"][-1] == pytest.approx(math.degrees(model["velocities/p-rad_sec"]), rel=1e-15)
+    assert clean["theta"][-1] == pytest.approx(math.degrees(model["attitude/theta-rad"]), rel=1e-15)
+    assert clean["h"][-1] == model["position/h-sl-ft"]
+    assert clean["u"][-1] == model["velocities/u-aero-fps"]
+    assert clean["rpm"][-1] == model["propulsion/engine/engine-rpm"]
+    assert clean["rpm"][0] != clean["rpm"][-1]  # a column of its own, not a repeated value
+
+    glider = Aircraft("c172p")
+    glider.engine = dataclasses.replace(
+        glider.engine, sensor_property=None, sensor_signal=None, sensor_units=None
+    )
+    without = fly(glider, plan_flight(scenario, glider, trim(glider, scenario.trim)))
+    assert set(without) == set(clean) - {"rpm"}
+    for name, values in without.items():
+        np.testing.assert_array_equal(values, clean[name], err_msg=name)
