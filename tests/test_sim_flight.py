@@ -424,11 +424,11 @@ def test_logged_rows_are_jsbsim_values_with_and_without_an_engine_sensor():
     assert clean["rpm"][-1] == model["propulsion/engine/engine-rpm"]
     assert clean["rpm"][0] != clean["rpm"][-1]  # a column of its own, not a repeated value
 
-    glider = Aircraft("c172p")
-    glider.engine = dataclasses.replace(
-        glider.engine, sensor_property=None, sensor_signal=None, sensor_units=None
+    sensorless = Aircraft("c172p")
+    sensorless.engine = dataclasses.replace(
+        sensorless.engine, sensor_property=None, sensor_signal=None, sensor_units=None
     )
-    without = fly(glider, plan_flight(scenario, glider, trim(glider, scenario.trim)))
+    without = fly(sensorless, plan_flight(scenario, sensorless, trim(sensorless, scenario.trim)))
     assert set(without) == set(clean) - {"rpm"}
     for name, values in without.items():
         np.testing.assert_array_equal(values, clean[name], err_msg=name)
