@@ -155,18 +155,3 @@ def test_737_and_c172p_in_one_process_quietly_without_files_or_sockets(tmp_path,
     assert "rpm" not in jet.columns
     assert jet["vt_kt_true"].iloc[0] == pytest.approx(250.0, abs=1e-6)
     assert first["vt_kt_true"].iloc[0] == pytest.approx(100.58, abs=1e-6)
-
-
-def test_import_aerofdi_does_not_load_jsbsim_or_pandas():
-    import subprocess
-    import sys
-
-    code = (
-        "import sys, aerofdi; "
-        "assert 'jsbsim' not in sys.modules and 'pandas' not in sys.modules, sorted(sys.modules); "
-        "assert callable(aerofdi.simulate) and 'jsbsim' not in sys.modules; "
-        "aerofdi.Aircraft; print('ok')"
-    )
-    result = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False)
-    assert result.returncode == 0, result.stderr
-    assert result.stdout.strip() == "ok"

@@ -14,150 +14,103 @@ parameters ``(count, p, m)``.
 
 from __future__ import annotations
 
-from importlib.metadata import PackageNotFoundError, version
+import importlib
+from typing import Any
 
-from aerofdi import errors, faults
-from aerofdi.eiv import fit_bias_compensated, fit_instrumental
-from aerofdi.excitation_check import ExcitationReport, check_excitation
-from aerofdi.faults import Fault, apply_faults
-from aerofdi.isolation import (
-    BankState,
-    IsolationResult,
-    ResidualBank,
-    ResidualSpec,
-    fault_statistic,
-    isolate,
-    learn_patterns,
-    monitor_state,
-)
-from aerofdi.isolation_monitor import IsolationMonitor, IsolationReport
-from aerofdi.kinematics import body_rates_from_euler, euler_angle_rates
-from aerofdi.laurent import laurent_coefficients
-from aerofdi.lti import (
-    EraResult,
-    block_toeplitz,
-    era,
-    invariant_zeros,
-    is_iso_observable,
-    is_left_invertible,
-    markov_parameters,
-    minimal_delay,
-    minimal_realization,
-    observability_matrix,
-    psi,
-    relative_degree,
-    zoh_discretize,
-)
-from aerofdi.multirate import Decimation
-from aerofdi.reconstruction import InputReconstructor
-from aerofdi.record_model import RecordModel
-from aerofdi.residuals import MonitorStep, OnlineMonitor, windowed_norm
-from aerofdi.selection import SegmentValidation, SelectionResult, default_candidates, select_model
-from aerofdi.sequential import (
-    ARWhitener,
-    MatchedFilterBank,
-    SequentialDetector,
-    calibrate_thresholds,
-    cusum,
-    cusum_arl,
-    glr,
-    remove_running_mean,
-)
-from aerofdi.transmissibility import Transmissibility
+from aerofdi import errors as errors
+from aerofdi.era import era as era  # bound now: importing the submodule aerofdi.era would shadow a lazy name
 
-try:
-    __version__ = version("aerofdi")
-except PackageNotFoundError:  # running from a source tree that is not installed
-    __version__ = "0.0.0+unknown"
-
-__all__ = ["__version__", "errors"]
-__all__ += [  # aerofdi.lti, aerofdi.reconstruction
-    "EraResult",
-    "InputReconstructor",
-    "block_toeplitz",
-    "era",
-    "invariant_zeros",
-    "is_iso_observable",
-    "is_left_invertible",
-    "markov_parameters",
-    "minimal_delay",
-    "minimal_realization",
-    "observability_matrix",
-    "psi",
-    "relative_degree",
-    "zoh_discretize",
-]
-__all__ += [  # aerofdi.transmissibility, aerofdi.residuals, aerofdi.laurent
-    "MonitorStep",
-    "OnlineMonitor",
-    "Transmissibility",
-    "laurent_coefficients",
-    "windowed_norm",
-]
-__all__ += ["Fault", "apply_faults", "faults"]  # aerofdi.faults (NumPy only)
-__all__ += [  # issue 6: model selection, excitation check, multirate and kinematic pseudo-sensors
-    "Decimation",
-    "ExcitationReport",
-    "RecordModel",
-    "SegmentValidation",
-    "SelectionResult",
-    "body_rates_from_euler",
-    "check_excitation",
-    "default_candidates",
-    "euler_angle_rates",
-    "select_model",
-]
-
-__all__ += [  # issue 7: isolation bank, sequential tests, errors-in-variables fits
-    "ARWhitener",
-    "BankState",
-    "IsolationResult",
-    "MatchedFilterBank",
-    "ResidualBank",
-    "ResidualSpec",
-    "SequentialDetector",
-    "calibrate_thresholds",
-    "cusum",
-    "cusum_arl",
-    "fault_statistic",
-    "fit_bias_compensated",
-    "fit_instrumental",
-    "glr",
-    "isolate",
-    "learn_patterns",
-    "monitor_state",
-    "remove_running_mean",
-]
-
-__all__ += ["IsolationMonitor", "IsolationReport"]  # trained isolation monitor in a file
-
-# aerofdi.sim (JSBSim) and aerofdi.io (pandas) load on first use, so ``import aerofdi`` stays light.
-_LAZY = {
-    "sim": ("aerofdi.sim", None),
-    "io": ("aerofdi.io", None),
-    "read_flight": ("aerofdi.io", "read_flight"),
-    "write_flight": ("aerofdi.io", "write_flight"),
-    "read_linear_model": ("aerofdi.io", "read_linear_model"),
-    "write_linear_model": ("aerofdi.io", "write_linear_model"),
-    "Aircraft": ("aerofdi.sim", "Aircraft"),
-    "LinearModel": ("aerofdi.sim", "LinearModel"),
-    "Scenario": ("aerofdi.sim", "Scenario"),
-    "linearize": ("aerofdi.sim", "linearize"),
-    "list_scenarios": ("aerofdi.sim", "list_scenarios"),
-    "load_scenario": ("aerofdi.sim", "load_scenario"),
-    "simulate": ("aerofdi.sim", "simulate"),
-    "simulate_many": ("aerofdi.sim", "simulate_many"),
+# Every public name and the module it lives in. They load on first use (PEP 562), so ``import aerofdi`` and
+# ``import aerofdi.sim`` stay light: a spawned worker of ``simulate_many`` or the CLI does not pay for SciPy
+# statistics and the isolation bank it never touches.
+_EXPORTS: dict[str, tuple[str, ...]] = {
+    "aerofdi.lti": (
+        "EraResult",
+        "block_toeplitz",
+        "invariant_zeros",
+        "is_iso_observable",
+        "is_left_invertible",
+        "markov_parameters",
+        "minimal_delay",
+        "minimal_realization",
+        "observability_matrix",
+        "psi",
+        "relative_degree",
+        "zoh_discretize",
+    ),
+    "aerofdi.reconstruction": ("InputReconstructor",),
+    "aerofdi.transmissibility": ("Transmissibility",),
+    "aerofdi.residuals": ("MonitorStep", "OnlineMonitor", "windowed_norm"),
+    "aerofdi.laurent": ("laurent_coefficients",),
+    "aerofdi.faults": ("Fault", "apply_faults"),
+    # issue 6: model selection, excitation check, multirate and kinematic pseudo-sensors
+    "aerofdi.multirate": ("Decimation",),
+    "aerofdi.excitation_check": ("ExcitationReport", "check_excitation"),
+    "aerofdi.record_model": ("RecordModel",),
+    "aerofdi.selection": ("SegmentValidation", "SelectionResult", "default_candidates", "select_model"),
+    "aerofdi.kinematics": ("body_rates_from_euler", "euler_angle_rates"),
+    # issue 7: isolation bank, sequential tests, errors-in-variables fits, trained monitor in a file
+    "aerofdi.isolation": (
+        "BankState",
+        "IsolationResult",
+        "ResidualBank",
+        "ResidualSpec",
+        "fault_statistic",
+        "isolate",
+        "learn_patterns",
+        "monitor_state",
+    ),
+    "aerofdi.sequential": (
+        "ARWhitener",
+        "MatchedFilterBank",
+        "SequentialDetector",
+        "calibrate_thresholds",
+        "cusum",
+        "cusum_arl",
+        "glr",
+        "remove_running_mean",
+    ),
+    "aerofdi.eiv": ("fit_bias_compensated", "fit_instrumental"),
+    "aerofdi.isolation_monitor": ("IsolationMonitor", "IsolationReport"),
+    # the JSBSim test bed and flight files
+    "aerofdi.io": ("read_flight", "write_flight", "read_linear_model", "write_linear_model"),
+    "aerofdi.sim": (
+        "Aircraft",
+        "LinearModel",
+        "Scenario",
+        "linearize",
+        "list_scenarios",
+        "load_scenario",
+        "simulate",
+        "simulate_many",
+    ),
 }
-__all__ += sorted(_LAZY)  # aerofdi.sim, aerofdi.io (lazy)
+_SUBMODULES = ("faults", "io", "sim")
+_LAZY: dict[str, tuple[str, str | None]] = {
+    name: (module, name) for module, names in _EXPORTS.items() for name in names
+}
+_LAZY.update({name: (f"aerofdi.{name}", None) for name in _SUBMODULES})
+
+__all__ = sorted(["__version__", "era", "errors", *_LAZY])
 
 
-def __getattr__(name: str):  # PEP 562: lazy attributes
-    if name in _LAZY:
-        import importlib
+def __getattr__(name: str) -> Any:  # PEP 562: lazy attributes
+    if name == "__version__":
+        from importlib.metadata import PackageNotFoundError, version
 
+        try:
+            value: Any = version("aerofdi")
+        except PackageNotFoundError:  # running from a source tree that is not installed
+            value = "0.0.0+unknown"
+    elif name in _LAZY:
         module_name, attribute = _LAZY[name]
         module = importlib.import_module(module_name)
         value = module if attribute is None else getattr(module, attribute)
-        globals()[name] = value
-        return value
-    raise AttributeError(f"module 'aerofdi' has no attribute {name!r}")
+    else:
+        raise AttributeError(f"module 'aerofdi' has no attribute {name!r}")
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))
