@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from typer.testing import CliRunner
 
 from aerofdi.cli import app
@@ -68,3 +69,43 @@ def test_help_texts():
         result = runner.invoke(app, [command, "--help"])
         assert result.exit_code == 0
         assert "Usage" in result.output
+
+
+def test_simulate_monte_carlo_set_writes_one_record_per_seed(tmp_path):
+    scenario = tmp_path / "short.toml"
+    scenario.write_text('description = "short"\n[run]\nduration_s = 2.0\n[noise]\nsnr = 50.0\n')
+    folder = tmp_path / "set"  # created by the command
+    result = runner.invoke(
+        app,
+        ["simulate", str(scenario), "--seeds", "3:5,9", "--output-dir", str(folder), "--processes", "2"],
+        env={"COLUMNS": "200"},
+    )
+    assert result.exit_code == 0, result.output
+    assert "wrote 3 record(s)" in result.output
+    records = {path.name: read_flight(path) for path in sorted(folder.iterdir())}
+    assert sorted(records) == ["short-seed3.parquet", "short-seed4.parquet", "short-seed9.parquet"]
+    assert [r.attrs["aerofdi"]["seed"] for r in records.values()] == [3, 4, 9]
+    noise = [(r["p"] - r["p_true"]).to_numpy() for r in records.values()]
+    assert not np.array_equal(noise[0], noise[1])  # each seed its own noise
+
+
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        (["--seeds", "0:3"], "--output-dir"),
+        (["--seeds", "0:3", "--output-dir", "x", "-o", "f.parquet"], "--output"),
+        (["--seeds", "0:2,1", "--output-dir", "x"], "names a seed twice"),
+        (["--seeds", "4:2", "--output-dir", "x"], "STOP > START"),
+        (["--seeds", "a", "--output-dir", "x"], "is not a seed"),
+        (["--seeds", "0:2", "--seed", "1", "--output-dir", "x"], "--seed"),
+        (["--seeds", "0:2", "--output-dir", "x", "--mp-context", "thread"], "--mp-context"),
+        ([], "give -o FILE"),
+    ],
+)
+def test_simulate_rejects_inconsistent_options(tmp_path, arguments, message):
+    arguments = [str(tmp_path / "x") if item == "x" else item for item in arguments]
+    result = runner.invoke(app, ["simulate", "seed2-fig08-healthy", *arguments], env={"COLUMNS": "200"})
+    assert result.exit_code == 1
+    assert message in result.output
+    assert "Traceback" not in result.output
+    assert not (tmp_path / "x").exists()

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from aerofdi import faults
-from aerofdi.errors import ConfigurationError
+from aerofdi.errors import ConfigurationError, InputValueError, TrimFailureError
 from aerofdi.faults import Fault
 from aerofdi.sim import (
     MEASURED,
@@ -322,7 +322,11 @@ def test_one_clean_flight_serves_many_sensor_faults():
 
 def test_parallel_flights_are_bit_identical_to_serial_ones():
     scenarios = [Scenario(name="par", run=RunSettings(duration_s=5.0), noise=Noise(snr=50.0))]
-    parallel = simulate_many(scenarios, seeds=[3, 4], processes=2, mp_context="fork")
+    calls = []
+    parallel = simulate_many(
+        scenarios, seeds=[3, 4], processes=2, mp_context="fork", progress=lambda *c: calls.append(c)
+    )
+    assert calls == [(1, 2), (2, 2)]
     serial = [simulate(scenarios[0], seed=s) for s in (3, 4)]
     for a, b in zip(parallel, serial, strict=True):
         for column in a.columns:
@@ -432,3 +436,16 @@ def test_logged_rows_are_jsbsim_values_with_and_without_an_engine_sensor():
     assert set(without) == set(clean) - {"rpm"}
     for name, values in without.items():
         np.testing.assert_array_equal(values, clean[name], err_msg=name)
+
+
+def test_simulate_many_reports_progress_and_stops_on_a_failed_flight():
+    calls = []
+    good = Scenario(name="ok", run=RunSettings(duration_s=1.0))
+    records = simulate_many(good, seeds=[0, 1, 2], processes=1, progress=lambda *c: calls.append(c))
+    assert calls == [(1, 3), (2, 3), (3, 3)]
+    assert [r.attrs["aerofdi"]["seed"] for r in records] == [0, 1, 2]
+    untrimmable = Scenario(name="bad", trim=TrimCondition(airspeed_kt=20.0), run=RunSettings(duration_s=1.0))
+    with pytest.raises(TrimFailureError, match="airspeed_kt=20"):
+        simulate_many([good, untrimmable], processes=2, mp_context="fork")
+    with pytest.raises(InputValueError, match="mp_context"):
+        simulate_many([good, good], processes=2, mp_context="thread")

@@ -140,13 +140,15 @@ def _console(stderr: bool = False) -> Any:
     return Console(stderr=stderr, soft_wrap=True)
 
 
-def _progress(console: Any) -> Any:
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+def _progress(console: Any, *, count: bool = False) -> Any:
+    """A transient progress bar showing percent done, or items done of the total (``count``)."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
+    done = MofNCompleteColumn() if count else TextColumn("{task.percentage:>3.0f}%")
     return Progress(
         TextColumn("[bold]{task.description}"),
         BarColumn(),
-        TextColumn("{task.percentage:>3.0f}%"),
+        done,
         TimeElapsedColumn(),
         console=console,
         transient=True,
@@ -176,46 +178,138 @@ def scenarios_command() -> None:
     Console().print(table)
 
 
+def _seed_list(text: str) -> list[int]:
+    """``"0:20"`` (end excluded), ``"3,7,9"`` or a mix such as ``"0:10,42"`` -> the seeds, each once."""
+    from aerofdi.errors import InputValueError
+
+    seeds: list[int] = []
+    for part in (item.strip() for item in text.split(",")):
+        try:
+            if ":" in part:
+                first, stop = (int(bound) for bound in part.split(":"))
+                if stop <= first:
+                    raise ValueError
+                seeds.extend(range(first, stop))
+            else:
+                seeds.append(int(part))
+        except ValueError:
+            raise InputValueError(
+                f"--seeds: {part!r} is not a seed or a range START:STOP with STOP > START "
+                "(e.g. 0:20 or 1,5,9)"
+            ) from None
+    if any(seed < 0 for seed in seeds):
+        raise InputValueError("--seeds: seeds must be >= 0")
+    if len(set(seeds)) != len(seeds):
+        raise InputValueError(f"--seeds: {text!r} names a seed twice (two flights would write one file)")
+    return seeds
+
+
 @app.command("simulate")
 def simulate_command(
     scenario: str = typer.Argument(
         ..., help="A shipped scenario name (see 'aerofdi scenarios') or a TOML file."
     ),
-    output: str = typer.Option(..., "-o", "--output", help="Flight record to write: *.parquet or *.csv."),
+    output: str | None = typer.Option(
+        None, "-o", "--output", help="Flight record to write: *.parquet or *.csv (one flight)."
+    ),
     seed: int | None = typer.Option(None, "--seed", help="Override the seed of the scenario (its run.seed)."),
+    seeds: str | None = typer.Option(
+        None,
+        "--seeds",
+        help="Monte Carlo: fly the scenario once per seed, e.g. 0:100 (end excluded) or 1,5,9; needs "
+        "--output-dir.",
+    ),
+    output_dir: str | None = typer.Option(
+        None,
+        "--output-dir",
+        help="Folder for the Monte Carlo records, one <scenario>-seed<N>.parquet per flight (created if "
+        "missing).",
+    ),
+    processes: int | None = typer.Option(
+        None, "--processes", help="Worker processes for --seeds (default: one per core)."
+    ),
+    mp_context: str = typer.Option(
+        "spawn",
+        "--mp-context",
+        help="How workers start: spawn (safe everywhere), forkserver or fork (fastest).",
+    ),
 ) -> None:
-    """Fly a scenario in JSBSim (trim, excitation, fault chain, sensor faults) and write its record."""
-    from rich.console import Console
-    from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-    from aerofdi.errors import AerofdiError
-    from aerofdi.io import write_flight
-    from aerofdi.sim.flight import simulate
+    """Fly a scenario in JSBSim (trim, excitation, fault chain, sensor faults) and write its record, or
+    fly it once per seed in parallel processes (--seeds with --output-dir)."""
+    from aerofdi.errors import AerofdiError, InputValueError
     from aerofdi.sim.scenario import load_scenario
 
-    console = Console()
+    console = _console()
     try:
+        if seeds is None and output_dir is None:
+            if output is None:
+                raise InputValueError("--output: give -o FILE (one flight), or --seeds with --output-dir")
+        elif output is not None:
+            raise InputValueError("--output: one flight goes to -o FILE, a Monte Carlo set to --output-dir")
+        elif output_dir is None:
+            raise InputValueError("--seeds: the records need a folder: give --output-dir DIR")
+        elif seeds is not None and seed is not None:
+            raise InputValueError("--seed: use --seeds alone for a Monte Carlo set")
+        if mp_context not in ("spawn", "forkserver", "fork"):
+            raise InputValueError(f"--mp-context: expected spawn, forkserver or fork, got {mp_context!r}")
         loaded = load_scenario(scenario)
-        with Progress(
-            TextColumn("[bold]{task.description}"),
-            BarColumn(),
-            TextColumn("{task.percentage:>3.0f}%"),
-            TimeElapsedColumn(),
-            console=console,
-            transient=True,
-        ) as progress:
-            task = progress.add_task(f"flying {loaded.name}", total=1.0)
-            record = simulate(
-                loaded, seed=seed, progress=lambda done, total: progress.update(task, completed=done / total)
-            )
-        path = write_flight(output, record)
+        if output is not None:
+            _simulate_one(console, loaded, seed, output)
+        else:
+            flights = _seed_list(seeds) if seeds is not None else [loaded.run.seed if seed is None else seed]
+            _simulate_set(console, loaded, flights, Path(str(output_dir)), processes, mp_context)
     except (AerofdiError, OSError) as exc:
         raise _fail(exc) from None
+
+
+def _simulate_one(console: Any, scenario: Any, seed: int | None, output: str) -> None:
+    from aerofdi.io import write_flight
+    from aerofdi.sim.flight import simulate
+
+    with _progress(console) as progress:
+        task = progress.add_task(f"flying {scenario.name}", total=1.0)
+        record = simulate(
+            scenario, seed=seed, progress=lambda done, total: progress.update(task, completed=done / total)
+        )
+    path = write_flight(output, record)
     metadata = record.attrs["aerofdi"]
     console.print(
         f"wrote [bold]{path}[/]: {len(record)} rows x {len(record.columns)} columns, "
         f"{metadata['aircraft']} trimmed at alpha {metadata['trim']['alpha_deg']:.3f} deg, "
         f"seed {metadata['seed']}, {len(metadata['faults'])} fault(s)",
+        highlight=False,
+    )
+
+
+def _simulate_set(
+    console: Any,
+    scenario: Any,
+    seeds: list[int],
+    folder: Path,
+    processes: int | None,
+    mp_context: str,
+) -> None:
+    import time
+
+    from aerofdi.sim.flight import simulate_many
+
+    folder.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    with _progress(console, count=True) as progress:
+        task = progress.add_task(f"flying {scenario.name} x {len(seeds)}", total=len(seeds))
+        paths = simulate_many(
+            scenario,
+            seeds=seeds,
+            processes=processes,
+            output_dir=folder,
+            mp_context=mp_context,
+            progress=lambda done, total: progress.update(task, completed=done),
+        )
+    elapsed = time.perf_counter() - start
+    shown = paths[0].name if len(paths) == 1 else f"{paths[0].name} ... {paths[-1].name}"
+    console.print(
+        f"wrote {len(paths)} record(s) to [bold]{folder}[/] ({shown}) in {elapsed:.1f} s, "
+        f"{scenario.run.duration_s * len(paths) / 3600:.2f} flight hours",
         highlight=False,
     )
 

@@ -29,7 +29,7 @@ import math
 import os
 import struct
 from collections.abc import Callable, Iterable, Mapping, Sequence
-from concurrent.futures import ProcessPoolExecutor
+from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass
 from multiprocessing import get_context
 from pathlib import Path
@@ -64,6 +64,7 @@ _STREAM_EXCITATION, _STREAM_PREMANOEUVRE, _STREAM_TURBULENCE, _STREAM_JSBSIM = 1
 _STREAM_NOISE, _STREAM_SENSOR_FAULT, _STREAM_LINK_FAULT = 5, 6, 7
 _ENGINE_SENSORS = ("rpm", "n1")
 _NOISE_ORDER = MEASURED + LINKS + _ENGINE_SENSORS
+_MP_CONTEXTS = ("spawn", "forkserver", "fork")
 
 # Raw properties logged every step (converted afterwards).
 _LOGGED = (
@@ -640,6 +641,7 @@ def simulate_many(
     processes: int | None = None,
     output_dir: str | os.PathLike[str] | None = None,
     mp_context: str = "spawn",
+    progress: Callable[[int, int], None] | None = None,
 ) -> list[pd.DataFrame] | list[Path]:
     """Fly many scenarios (or one scenario with many seeds) in parallel processes.
 
@@ -657,7 +659,9 @@ def simulate_many(
         Write each record to ``<output_dir>/<scenario>-seed<seed>.parquet`` and return the paths instead
         of the records (keeps memory flat for hundreds of flights).
     mp_context : str
-        ``"spawn"`` (default, safe everywhere) or ``"fork"`` (faster start on Linux).
+        ``"spawn"`` (default, safe everywhere), ``"forkserver"`` or ``"fork"`` (fastest start, Linux).
+    progress : callable, optional
+        Called as ``progress(flights_done, flights_total)`` each time a flight finishes.
 
     Returns
     -------
@@ -683,15 +687,32 @@ def simulate_many(
     workers = (os.cpu_count() or 1) if processes is None else int(processes)
     if workers < 1:
         raise InputValueError(f"processes: must be >= 1, got {processes}")
-    if workers == 1 or len(loaded) == 1:
-        results = [_job(sc, out) for sc, out in zip(loaded, outputs, strict=True)]
+    if mp_context not in _MP_CONTEXTS:
+        raise InputValueError(f"mp_context: expected one of {', '.join(_MP_CONTEXTS)}, got {mp_context!r}")
+    total = len(loaded)
+    if workers == 1 or total == 1:
+        results = []
+        for sc, out in zip(loaded, outputs, strict=True):
+            results.append(_job(sc, out))
+            if progress is not None:
+                progress(len(results), total)
     else:
         with ProcessPoolExecutor(
-            max_workers=min(workers, len(loaded)),
+            max_workers=min(workers, total),
             mp_context=get_context(mp_context),
             initializer=_worker_init,
         ) as pool:
-            results = list(pool.map(_job, loaded, outputs))
+            futures = [pool.submit(_job, sc, out) for sc, out in zip(loaded, outputs, strict=True)]
+            try:
+                for done, future in enumerate(as_completed(futures), start=1):
+                    future.result()  # the first failed flight stops the set with its own error
+                    if progress is not None:
+                        progress(done, total)
+            except BaseException:
+                for future in futures:
+                    future.cancel()
+                raise
+            results = [future.result() for future in futures]
     if output_dir is not None:
         return [Path(str(r)) for r in results]
     return results  # type: ignore[return-value]
