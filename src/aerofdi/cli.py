@@ -237,6 +237,7 @@ def simulate_command(
     """Fly a scenario in JSBSim (trim, excitation, fault chain, sensor faults) and write its record, or
     fly it once per seed in parallel processes (--seeds with --output-dir)."""
     from aerofdi.errors import AerofdiError, InputValueError
+    from aerofdi.sim.flight import MP_CONTEXTS
     from aerofdi.sim.scenario import load_scenario
 
     console = _console()
@@ -250,8 +251,9 @@ def simulate_command(
             raise InputValueError("--seeds: the records need a folder: give --output-dir DIR")
         elif seeds is not None and seed is not None:
             raise InputValueError("--seed: use --seeds alone for a Monte Carlo set")
-        if mp_context not in ("spawn", "forkserver", "fork"):
-            raise InputValueError(f"--mp-context: expected spawn, forkserver or fork, got {mp_context!r}")
+        if mp_context not in MP_CONTEXTS:
+            choices = ", ".join(MP_CONTEXTS)
+            raise InputValueError(f"--mp-context: expected one of {choices}, got {mp_context!r}")
         loaded = load_scenario(scenario)
         if output is not None:
             _simulate_one(console, loaded, seed, output)

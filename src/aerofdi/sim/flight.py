@@ -64,7 +64,7 @@ _STREAM_EXCITATION, _STREAM_PREMANOEUVRE, _STREAM_TURBULENCE, _STREAM_JSBSIM = 1
 _STREAM_NOISE, _STREAM_SENSOR_FAULT, _STREAM_LINK_FAULT = 5, 6, 7
 _ENGINE_SENSORS = ("rpm", "n1")
 _NOISE_ORDER = MEASURED + LINKS + _ENGINE_SENSORS
-_MP_CONTEXTS = ("spawn", "forkserver", "fork")
+MP_CONTEXTS = ("spawn", "forkserver", "fork")  # how simulate_many may start its workers
 
 # Raw properties logged every step (converted afterwards).
 _LOGGED = (
@@ -687,8 +687,8 @@ def simulate_many(
     workers = (os.cpu_count() or 1) if processes is None else int(processes)
     if workers < 1:
         raise InputValueError(f"processes: must be >= 1, got {processes}")
-    if mp_context not in _MP_CONTEXTS:
-        raise InputValueError(f"mp_context: expected one of {', '.join(_MP_CONTEXTS)}, got {mp_context!r}")
+    if mp_context not in MP_CONTEXTS:
+        raise InputValueError(f"mp_context: expected one of {', '.join(MP_CONTEXTS)}, got {mp_context!r}")
     total = len(loaded)
     if workers == 1 or total == 1:
         results = []
