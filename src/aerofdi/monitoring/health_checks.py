@@ -107,6 +107,12 @@ DERIVED: dict[str, tuple[tuple[str, ...], str]] = {
     "speed_error": (("vt_kt_cmd", "vt_kt"), "vt_kt_cmd - vt_kt"),
     "h_dev": (("h",), "h minus its mean over the previous 30 s"),
     "bank_load": (("phi",), "1/cos(phi) - 1: the extra lift, drag and throttle a banked turn needs"),
+    "turn_pitch_rate": (
+        ("phi", "theta", "vg_kt"),
+        "(g / V) tan(phi) sin(phi) cos(theta), deg/s: the pitch rate a level banked turn needs at speed V "
+        "(airspeed vt_kt where logged, else the ground speed vg_kt), which ArduPlane's pitch loop feeds "
+        "forward",
+    ),
     "tecs_speed_error": (
         ("vt_kt_cmd",),
         "vt_kt_cmd - vt_kt; 0 on a flight that logs no airspeed (an autopilot without airspeed does not "
@@ -228,6 +234,8 @@ def _signal(columns: Mapping[str, np.ndarray], name: str, dt: float) -> np.ndarr
         if airspeed is None or not np.isfinite(airspeed).any():
             return np.where(np.isfinite(columns["vt_kt_cmd"]), 0.0, np.nan)
         return columns["vt_kt_cmd"] - airspeed
+    if name == "turn_pitch_rate":
+        return turn_pitch_rate(columns)
     if name == "abs_phi":
         return np.abs(columns["phi"])
     if name == "bank_load":
@@ -239,6 +247,33 @@ def _signal(columns: Mapping[str, np.ndarray], name: str, dt: float) -> np.ndarr
     if name == "heading_error":
         return columns["psi_cmd"] - columns["psi"]
     return columns[name]
+
+
+#: Standard gravity (ft/s^2) and knots to ft/s.
+_G_FT_S2, _KT_FT_S = 32.174, 1.6878099
+#: The speed below which the turn pitch rate is not extrapolated (kt): ArduPlane floors its airspeed too.
+TURN_MIN_SPEED_KT = 15.0
+
+
+def turn_pitch_rate(columns: Mapping[str, np.ndarray]) -> np.ndarray:
+    r"""The pitch rate (deg/s) of a level turn at the flight's bank, pitch attitude and speed.
+
+    In a coordinated level turn the heading rate is :math:`\dot\psi = g \tan\phi / V`, of which the body
+    axes see :math:`q = \dot\psi \sin\phi \cos\theta` (Stevens & Lewis, *Aircraft Control and
+    Simulation*, eq. 1.4-4, the Euler-angle kinematics); ArduPlane's pitch controller feeds exactly this
+    rate forward ("bank angle compensation", ``AP_PitchController``), so a steep turn at low speed pulls a
+    pitch rate that the pitch error alone does not explain. ``V`` is the airspeed ``vt_kt`` where it is
+    logged (finite), else the ground speed ``vg_kt``; it is floored at :data:`TURN_MIN_SPEED_KT` and the
+    bank clipped to +-80 deg. NaN where the attitude or both speeds are missing.
+    """
+    speed = columns["vg_kt"]
+    airspeed = columns.get("vt_kt")
+    if airspeed is not None:
+        speed = np.where(np.isfinite(airspeed), airspeed, speed)
+    v = np.maximum(speed, TURN_MIN_SPEED_KT) * _KT_FT_S
+    phi = np.radians(np.clip(columns["phi"], -80.0, 80.0))
+    theta = np.radians(columns["theta"])
+    return np.degrees(_G_FT_S2 / v * np.tan(phi) * np.sin(phi) * np.cos(theta))
 
 
 def _term(columns: Mapping[str, np.ndarray], term: str, dt: float) -> np.ndarray:
@@ -421,6 +456,7 @@ DEFAULT_RESPONSE_CHECKS: tuple[ResponseCheck, ...] = (
             "theta_cmd",
             "theta_cmd@0.3",
             "az@0.5",
+            "turn_pitch_rate",
         ),
         sign=0,
         description="the pitch rate q did not follow the pitch command as it does in healthy flight",

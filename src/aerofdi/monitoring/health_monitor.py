@@ -127,10 +127,12 @@ from aerofdi.monitoring.health_report import UNDETERMINED, Alarm, CheckResult, D
 from aerofdi.monitoring.thresholds import Threshold
 
 __all__ = [
+    "DEFAULT_REGIME_VARIABLES",
     "DEFAULT_SENSOR_CHECKS",
     "FORMAT_NAME",
     "FORMAT_VERSION",
     "IMU_COLUMNS",
+    "REGIME_VARIABLES",
     "SURFACE_RESPONSE_CHECKS",
     "HealthMonitor",
     "SensorCheck",
@@ -256,6 +258,30 @@ DEFAULT_SENSOR_CHECKS: tuple[SensorCheck, ...] = (
     SensorCheck("r", "kinematic", "r", ("phi", "theta", "psi"), _KINEMATIC_WINDOWS),
 )
 _RATE_INDEX = {"p": 0, "q": 1, "r": 2}
+
+#: The operating point that defines the trained regime of the actuator checks: bank magnitude, pitch
+#: attitude, ground speed and (where logged) airspeed -- the conditions the linear response models were
+#: fitted at (module notes). Name -> (column, description).
+REGIME_VARIABLES: dict[str, tuple[str, str]] = {
+    "abs_phi": ("phi", "bank |phi| (deg)"),
+    "theta": ("theta", "pitch attitude theta (deg)"),
+    "vg_kt": ("vg_kt", "ground speed vg_kt (kt)"),
+    "vt_kt": ("vt_kt", "airspeed vt_kt (kt)"),
+}
+
+
+#: The regime variables the gate reads by default: the bank only (module notes: pitch attitude and speed
+#: leave their trained ranges after an engine failure, rates after a rudder failure).
+DEFAULT_REGIME_VARIABLES: tuple[str, ...] = ("abs_phi",)
+
+
+def _regime_signal(columns: Mapping[str, np.ndarray], name: str) -> np.ndarray | None:
+    """The regime variable ``name`` on the record (``None`` when its column is absent or all missing)."""
+    column = REGIME_VARIABLES[name][0]
+    values = columns.get(column)
+    if values is None or not np.isfinite(values).any():
+        return None
+    return np.abs(values) if name == "abs_phi" else values
 
 
 _KINEMATIC_CACHE = "cache:kinematic_rates"
@@ -612,6 +638,14 @@ class HealthMonitor:
     attribution_llr : float
         The log-likelihood ratio at which the IMU attribution names one IMU of a disagreeing pair (3: odds
         of 20 to 1; module notes).
+    regime_variables : sequence of str
+        The variables of :data:`REGIME_VARIABLES` that define the trained regime (default
+        :data:`DEFAULT_REGIME_VARIABLES`: the bank).
+    regime_margin : float
+        Where the flight is outside the trained regime (bank, pitch attitude or speed beyond the range of
+        the healthy training samples; module notes), an actuator check alarms only above this many times
+        its threshold (finite; a large value keeps them from alarming there at all, 1 turns the gate off).
+        Sensor checks are not gated.
 
     Attributes
     ----------
@@ -623,6 +657,8 @@ class HealthMonitor:
         Sensor -> {fired set of sensor residuals: count}.
     left_out : dict
         Check name -> why the training flights could not fit it.
+    regime : dict
+        Regime variable (:data:`REGIME_VARIABLES`) -> ``[low, high]`` over the healthy training samples.
     training : dict
         What the fit used.
     """
@@ -647,6 +683,8 @@ class HealthMonitor:
         sensor_margin: float = 1.35,
         kinematic_margin: float = 2.0,
         attribution_llr: float = 3.0,
+        regime_margin: float = 2.0,
+        regime_variables: Sequence[str] = DEFAULT_REGIME_VARIABLES,
     ) -> None:
         self.response_checks = tuple(response_checks)
         self.reconstruction_checks = tuple(reconstruction_checks)
@@ -675,6 +713,19 @@ class HealthMonitor:
         self.sensor_margin = as_positive_float("sensor_margin", sensor_margin)
         self.kinematic_margin = as_positive_float("kinematic_margin", kinematic_margin)
         self.attribution_llr = as_positive_float("attribution_llr", attribution_llr)
+        self.regime_margin = as_positive_float("regime_margin", regime_margin)
+        if self.regime_margin < 1.0:
+            raise ConfigurationError(f"regime_margin: must be >= 1, got {regime_margin}")
+        names = (regime_variables,) if isinstance(regime_variables, str) else tuple(regime_variables)
+        unknown = [n for n in names if n not in REGIME_VARIABLES]
+        if unknown:
+            raise ConfigurationError(
+                f"regime_variables: unknown {', '.join(map(repr, unknown))}; expected names of "
+                f"{', '.join(REGIME_VARIABLES)}"
+            )
+        self.regime_variables = tuple(dict.fromkeys(names))
+        #: regime variable -> [low, high] over the healthy training samples (module notes)
+        self.regime: dict[str, list[float]] = {}
         #: axis -> spread (deg/s) of the windowed kinematic-residual shift for each of ATTRIBUTION_WINDOWS_S
         self.attribution: dict[str, list[float]] = {}
         self.responses: list[FittedResponse] = []
@@ -724,6 +775,8 @@ class HealthMonitor:
             "sensor_margin": self.sensor_margin,
             "kinematic_margin": self.kinematic_margin,
             "attribution_llr": self.attribution_llr,
+            "regime_margin": self.regime_margin,
+            "regime_variables": list(self.regime_variables),
         }
 
     def __repr__(self) -> str:
@@ -834,6 +887,7 @@ class HealthMonitor:
                 "records: no check could be fitted: "
                 + "; ".join(f"{k}: {v}" for k, v in self.left_out.items())
             )
+        self.regime = self._regime_envelope(prepared)
         say("learning the sensor fault patterns", 0.85)
         self.patterns = self._learn_patterns(prepared) if self.sensors else {}
         self.attribution = self._attribution_spreads(prepared) if self.sensors else {}
@@ -846,6 +900,74 @@ class HealthMonitor:
         }
         say("done", 1.0)
         return self
+
+    def _regime_envelope(self, prepared: Sequence[_Prepared]) -> dict[str, list[float]]:
+        """Range of each regime variable over the healthy training samples (those the checks fit on)."""
+        out: dict[str, list[float]] = {}
+        for name in self.regime_variables:
+            pooled = []
+            for p in prepared:
+                values = _regime_signal(p.columns, name)
+                if values is not None:
+                    values = values[self._train_mask(p)]
+                    pooled.append(values[np.isfinite(values)])
+            values = np.concatenate(pooled) if pooled else np.empty(0)
+            if values.size:
+                out[name] = [float(values.min()), float(values.max())]
+        return out
+
+    def _outside_regime(self, p: _Prepared) -> tuple[np.ndarray, list[dict[str, Any]], list[str]]:
+        """Samples at which ``p`` is outside the trained regime; the intervals in words; variables not read.
+
+        A sample is outside when any regime variable the monitor and the flight both have lies beyond the
+        training range. Intervals are the maximal runs of such samples, each with what was exceeded.
+        """
+        n = p.t.shape[0]
+        outside = np.zeros(n, dtype=bool)
+        beyond: dict[str, np.ndarray] = {}
+        unread = []
+        for name, (low, high) in self.regime.items():
+            values = _regime_signal(p.columns, name)
+            if values is None:
+                unread.append(name)
+                continue
+            with np.errstate(invalid="ignore"):
+                mask = (values < low) | (values > high)
+            beyond[name] = mask
+            outside |= mask
+        outside &= p.t - p.t[0] >= self.skip_s
+        intervals = []
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], outside.astype(int), [0]))))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            words = []
+            for name, mask in beyond.items():
+                if mask[start:stop].any():
+                    values = _regime_signal(p.columns, name)[start:stop]  # type: ignore[index]
+                    low, high = self.regime[name]
+                    top = float(np.nanmax(values))
+                    extreme = top if top > high else float(np.nanmin(values))
+                    words.append(
+                        f"{REGIME_VARIABLES[name][1]} reached {extreme:.1f}, trained range "
+                        f"{low:.1f} .. {high:.1f}"
+                    )
+            intervals.append(
+                {
+                    "start_s": float(p.t[start]),
+                    "end_s": float(p.t[stop - 1]),
+                    "reason": "; ".join(words),
+                    "exceedances": [],
+                }
+            )
+        return outside, intervals, unread
+
+    def _regime_hold_s(self, fitted: Any) -> float:
+        """How long after an outside sample a check's statistic still reads it: its regressors' longest lag
+        plus the longest matched window (plus the reconstruction window for paper 2's checks)."""
+        check = fitted.check
+        window = max(self.statistic.windows_s)
+        if isinstance(fitted, FittedResponse):
+            return check.max_lag_s() + window
+        return check.r * float(self.dt) + window  # type: ignore[arg-type]
 
     def _cross_fit(self, check: Any, kind: Any, usable: Sequence[_Prepared]) -> tuple[Any, list[np.ndarray]]:
         """The model fitted on every flight, and each flight's statistic from a model that did not see it."""
@@ -965,6 +1087,7 @@ class HealthMonitor:
             raise ConfigurationError("monitor: not fitted (call fit() or load a monitor file)")
         p = _prepare(record, "record", self.dt)
         t = p.t
+        outside, regime_intervals, regime_unread = self._outside_regime(p)
         results: list[CheckResult] = []
         columns_ran: list[tuple[Any, np.ndarray]] = []
         for fitted in self._fitted_checks():
@@ -987,6 +1110,27 @@ class HealthMonitor:
                 )
                 continue
             ratio = self._statistic(fitted, p) / threshold
+            if kind == "actuator" and outside.any() and self.regime_margin > 1.0:
+                hold = round(self._regime_hold_s(fitted) / p.dt)
+                gated = np.convolve(outside.astype(float), np.ones(hold + 1))[: t.shape[0]] > 0
+                effective = np.where(gated, ratio / self.regime_margin, ratio)
+                if self._raises(fitted):
+                    above = np.nan_to_num(ratio, nan=0.0) > 1.0
+                    suppressed = above & ~(np.nan_to_num(effective, nan=0.0) > 1.0)
+                    edges = np.flatnonzero(np.diff(np.concatenate(([0], suppressed.astype(int), [0]))))
+                    for start, stop in zip(edges[::2], edges[1::2], strict=True):
+                        home = next(
+                            (iv for iv in reversed(regime_intervals) if iv["start_s"] <= t[start]),
+                            regime_intervals[0],
+                        )
+                        home["exceedances"].append(
+                            {
+                                "signal": check.name,
+                                "t_s": float(t[start]),
+                                "peak": float(np.nanmax(ratio[start:stop])),
+                            }
+                        )
+                ratio = effective
             if not np.isfinite(ratio).any():
                 results.append(
                     CheckResult(
@@ -1033,6 +1177,10 @@ class HealthMonitor:
             f"{count} repeated IMU messages ({name} group) were treated as missing samples"
             for name, count in p.repeated.items()
             if count
+        ) + tuple(
+            f"the trained regime's {REGIME_VARIABLES[name][1]} could not be checked: the flight has no "
+            "such data"
+            for name in regime_unread
         )
         return HealthReport(
             first_alarm_s=None if first is None else float(t[first]),
@@ -1042,6 +1190,8 @@ class HealthMonitor:
             monitored_from_s=min(monitored) if monitored else None,
             duration_s=float(t[-1] - t[0] + p.dt),
             notes=notes,
+            outside_trained_regime=tuple(regime_intervals),
+            regime_margin=self.regime_margin,
         )
 
     def _alarms(self, columns_ran: Sequence[tuple[Any, np.ndarray]], t: np.ndarray, dt: float) -> list[Alarm]:
@@ -1301,6 +1451,7 @@ class HealthMonitor:
                 for sensor, counts in self.patterns.items()
             },
             "attribution": {axis: [float(v) for v in values] for axis, values in self.attribution.items()},
+            "regime": {name: [float(v) for v in bounds] for name, bounds in self.regime.items()},
             "left_out": dict(self.left_out),
             "training": copy.deepcopy(self.training),
         }
@@ -1352,6 +1503,16 @@ class HealthMonitor:
             str(axis): [as_positive_float("attribution", v) for v in values]
             for axis, values in attribution.items()
         }
+        regime: dict[str, list[float]] = {}
+        for name, bounds in dict(data.get("regime", {})).items():
+            valid = len(bounds) == 2 and float(bounds[0]) <= float(bounds[1])
+            if name not in monitor.regime_variables or not valid:
+                raise InputValueError(
+                    f"regime: expected [low, high] for each of {', '.join(monitor.regime_variables)}, got "
+                    f"{name!r}"
+                )
+            regime[str(name)] = [float(bounds[0]), float(bounds[1])]
+        monitor.regime = regime  # a file without it (written before the regime gate): no gate
         monitor.left_out = {str(k): str(v) for k, v in dict(data.get("left_out", {})).items()}
         monitor.training = copy.deepcopy(dict(data.get("training", {})))
         return monitor

@@ -189,6 +189,14 @@ class HealthReport:
     duration_s : float
     notes : tuple of str
         What the data preparation did (repeated IMU messages set missing, ...).
+    outside_trained_regime : tuple of dict
+        The intervals in which the flight was outside the trained regime (bank, pitch attitude or speed
+        beyond the healthy training range: the actuator checks' models extrapolate there), each with
+        ``start_s``, ``end_s``, ``reason`` (what was exceeded, in words) and ``exceedances``: the actuator
+        checks above their threshold there that did not alarm (``signal``, ``t_s``, ``peak``), as
+        ``aerofdi monitor`` lists its start-up exceedances under the same name.
+    regime_margin : float or None
+        The factor over its threshold an actuator check needed to alarm in those intervals.
     """
 
     first_alarm_s: float | None
@@ -198,6 +206,8 @@ class HealthReport:
     monitored_from_s: float | None
     duration_s: float
     notes: tuple[str, ...] = field(default=())
+    outside_trained_regime: tuple[dict[str, Any], ...] = field(default=())
+    regime_margin: float | None = None
 
     @property
     def not_run(self) -> tuple[CheckResult, ...]:
@@ -223,6 +233,22 @@ class HealthReport:
         if skipped:
             lines.append("checks that could not run:")
             lines.extend(f"  {c.name}: {c.reason}" for c in skipped)
+        if self.outside_trained_regime:
+            lines.append(
+                "outside the trained regime (actuator checks alarm only above "
+                f"{self.regime_margin:g} x threshold there):"
+            )
+            for interval in self.outside_trained_regime:
+                seen = interval["exceedances"]
+                lines.append(
+                    f"  {interval['start_s']:7.1f} .. {interval['end_s']:7.1f} s  {interval['reason']}"
+                    + (
+                        "; above threshold, not alarms: "
+                        + ", ".join(f"{e['signal']} at {e['t_s']:.1f} s ({e['peak']:.2f}x)" for e in seen)
+                        if seen
+                        else ""
+                    )
+                )
         lines.extend(f"note: {note}" for note in self.notes)
         return "\n".join(lines)
 
@@ -237,4 +263,10 @@ class HealthReport:
             "monitored_from_s": self.monitored_from_s,
             "duration_s": self.duration_s,
             "notes": list(self.notes),
+            "outside_trained_regime": {
+                "reason": "bank, pitch attitude or speed beyond the range of the healthy training flights: "
+                "the actuator checks' models extrapolate",
+                "regime_margin": self.regime_margin,
+                "intervals": [dict(interval) for interval in self.outside_trained_regime],
+            },
         }
