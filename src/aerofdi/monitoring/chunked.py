@@ -382,7 +382,7 @@ def health_file(monitor: Any, path: str | os.PathLike[str], *, chunk_rows: int =
     joined; the decision is made on the rows from the first alarm to the end of the sensor hold.
     """
     from aerofdi.monitoring.health_checks import FRESH, refuse_leaks
-    from aerofdi.monitoring.health_monitor import IMU_COLUMNS, _prepare
+    from aerofdi.monitoring.health_monitor import IMU_COLUMNS, REGIME_VARIABLES, RegimeTrack, _prepare
     from aerofdi.monitoring.health_report import Alarm, CheckResult, HealthReport
 
     if not monitor.is_fitted:
@@ -403,10 +403,15 @@ def health_file(monitor: Any, path: str | os.PathLike[str], *, chunk_rows: int =
     repeated: dict[str, int] = {}
     missing: dict[str, list[str]] = {}
     t_first = t_last = None
+    track = RegimeTrack(monitor.regime)
+    unread: set[str] | None = None  # the regime variables no window could read
     for window in windows:
         p = _prepare(window.record, "record", dt)
         owned = slice(window.start - window.offset, window.stop - window.offset)
         t = p.t[owned]
+        outside, regime_values, window_unread = monitor._regime_state(p)
+        unread = set(window_unread) if unread is None else unread & set(window_unread)
+        track.add_regime(t, outside[owned], {name: v[owned] for name, v in regime_values.items()})
         t_first = float(t[0]) if t_first is None else t_first
         t_last = float(t[-1])
         for group in IMU_COLUMNS:
@@ -422,7 +427,11 @@ def health_file(monitor: Any, path: str | os.PathLike[str], *, chunk_rows: int =
             missing[name] = [c for c in fitted.check.columns if c not in p.columns]
             if missing[name]:
                 continue
-            ratio = (monitor._statistic(fitted, p) / monitor.thresholds[name].value)[owned]
+            raw = monitor._statistic(fitted, p) / monitor.thresholds[name].value
+            gated, held_back = monitor._gate(fitted, raw, outside)
+            if monitor._raises(fitted):
+                track.add_held_back(name, t, held_back[owned], raw[owned])
+            ratio = gated[owned]
             ratios[name] = ratio
             entry = state[name]
             finite = np.isfinite(ratio)
@@ -520,6 +529,10 @@ def health_file(monitor: Any, path: str | os.PathLike[str], *, chunk_rows: int =
         f"{count} repeated IMU messages ({name} group) were treated as missing samples"
         for name, count in repeated.items()
         if count
+    ) + tuple(
+        f"the trained regime's {REGIME_VARIABLES[name][1]} could not be checked: the flight has no such data"
+        for name in monitor.regime
+        if name in (unread or set())
     )
     return HealthReport(
         first_alarm_s=first_alarm,
@@ -529,4 +542,6 @@ def health_file(monitor: Any, path: str | os.PathLike[str], *, chunk_rows: int =
         monitored_from_s=min(monitored) if monitored else None,
         duration_s=float(duration),
         notes=notes,
+        outside_trained_regime=track.finish(),
+        regime_margin=monitor.regime_margin,
     )

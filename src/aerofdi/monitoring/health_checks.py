@@ -39,7 +39,9 @@ A regressor term is a column name, optionally with a lag in seconds after ``@`` 
 0.5 s earlier), or a derived signal: ``abs_phi`` (:math:`|\\phi|`), ``roll_error`` (``phi_cmd - phi``),
 ``pitch_error`` (``theta_cmd - theta``), ``heading_error`` (``psi_cmd - psi``), ``bank_load``
 (:math:`1/\\cos\\phi - 1`: the extra lift a banked turn needs, for which ArduPlane's TECS adds throttle and
-its pitch loop adds pitch rate), ``tecs_speed_error`` (``vt_kt_cmd - vt_kt``, 0 on a flight that logs no
+its pitch loop adds pitch rate), ``turn_pitch_rate`` (:func:`turn_pitch_rate`: the pitch rate
+:math:`(g/V)\\tan\\phi\\sin\\phi\\cos\\theta` of a level turn, which ArduPlane's pitch loop feeds
+forward and the pitch check reads), ``tecs_speed_error`` (``vt_kt_cmd - vt_kt``, 0 on a flight that logs no
 airspeed: ArduPlane's TECS throttles on the airspeed error only when it has an airspeed sensor; without
 one its throttle follows the pitch demand, ``theta_cmd``) -- :data:`DERIVED` lists them. Lags are converted
 with the record's sample step, so the same check runs on 10-Hz ALFA flights and 100-Hz simulated ones.
@@ -259,10 +261,11 @@ def turn_pitch_rate(columns: Mapping[str, np.ndarray]) -> np.ndarray:
     r"""The pitch rate (deg/s) of a level turn at the flight's bank, pitch attitude and speed.
 
     In a coordinated level turn the heading rate is :math:`\dot\psi = g \tan\phi / V`, of which the body
-    axes see :math:`q = \dot\psi \sin\phi \cos\theta` (Stevens & Lewis, *Aircraft Control and
-    Simulation*, eq. 1.4-4, the Euler-angle kinematics); ArduPlane's pitch controller feeds exactly this
-    rate forward ("bank angle compensation", ``AP_PitchController``), so a steep turn at low speed pulls a
-    pitch rate that the pitch error alone does not explain. ``V`` is the airspeed ``vt_kt`` where it is
+    axes see :math:`q = \dot\psi \sin\phi \cos\theta` (the Euler-angle kinematics of
+    :mod:`aerofdi.identification.kinematics` with :math:`\dot\theta = 0`); ArduPlane's pitch controller
+    feeds this rate forward (its roll-coordination offset, scaled by the ``PTCH2SRV_RLL`` gain, with the
+    airspeed floored at its minimum), so a steep turn at low speed pulls a pitch rate that the pitch error
+    alone does not explain. ``V`` is the airspeed ``vt_kt`` where it is
     logged (finite), else the ground speed ``vg_kt``; it is floored at :data:`TURN_MIN_SPEED_KT` and the
     bank clipped to +-80 deg. NaN where the attitude or both speeds are missing.
     """

@@ -67,6 +67,23 @@ rate per flight of the monitor is of the order of ``checks/(n + 1)``: train on a
 you have. The margin (1.0) and the statistic settings were chosen by leave-one-flight-out on the 22 ALFA
 flights (``aerofdi bench alfa``; ``docs/real-flights.md`` gives the measured trade-off).
 
+Trained regime
+--------------
+The actuator checks are linear models fitted at the operating points of the training flights; where a
+flight goes beyond them their predictions extrapolate. The monitor file stores the range of the healthy
+training samples of the regime variables (:data:`REGIME_VARIABLES`; by default the bank ``|phi|`` only,
+:data:`DEFAULT_REGIME_VARIABLES`), and while a flight is beyond that range -- and for as long afterwards as
+a check's statistic still reads such a sample: its regressors' longest lag plus its longest matched
+window -- an actuator check alarms only above ``regime_margin`` (2) times its threshold. The report lists
+these intervals under ``outside_trained_regime``, with what was exceeded and the exceedances held back, as
+``aerofdi monitor`` lists its start-up transient (issue 13). Sensor checks are not gated: the gyro pair
+does not depend on the manoeuvre (paper 1). Why the bank alone (measured with leave-one-flight-out on the
+22 ALFA flights, ``docs/real-flights.md``): pitch attitude and speed leave their trained ranges within
+0.4 s of an engine failure (an emergency pitch-down to -21 deg, airspeed 16 kt), which delayed that
+detection from 0.67 to 1.27 s; the body rates leave theirs 0.3 s after a stuck rudder, which lost one
+rudder detection and delayed the other to 3 s; the bank left its range in no failure before the
+detection, and in the healthy flight whose steep slow turn (53 deg of bank) was the one false alarm.
+
 Decision
 --------
 The first alarm is the first sample at which an alarm-raising check exceeds its threshold. Over the next
@@ -574,6 +591,96 @@ def _prepare(item: Any, what: str, dt: float | None) -> _Prepared:
     return _Prepared(columns, t, float(step), healthy_mask(item, t), leak_columns(item), repeated)
 
 
+class RegimeTrack:
+    """The intervals outside the trained regime and the exceedances the gate held back, built block by block
+    (consecutive rows; one block for a flight in memory, one per window for a file read in windows).
+
+    Parameters
+    ----------
+    regime : dict
+        :attr:`HealthMonitor.regime`.
+    """
+
+    def __init__(self, regime: Mapping[str, Sequence[float]]) -> None:
+        self.regime = {name: (float(b[0]), float(b[1])) for name, b in regime.items()}
+        self.intervals: list[dict[str, Any]] = []
+        self._open: dict[str, Any] | None = None
+        self._episodes: dict[str, list[float]] = {}
+        self._held: list[dict[str, Any]] = []
+
+    def _close(self) -> None:
+        interval, self._open = self._open, None
+        words = []
+        for name, (low, high) in self.regime.items():
+            if name in interval["exceeded"]:
+                top, bottom = interval["extremes"][name]
+                extreme = top if top > high else bottom
+                words.append(
+                    f"{REGIME_VARIABLES[name][1]} reached {extreme:.1f}, trained range {low:.1f} .. "
+                    f"{high:.1f}"
+                )
+        self.intervals.append(
+            {"start_s": interval["start_s"], "end_s": interval["end_s"], "reason": "; ".join(words)}
+        )
+
+    def add_regime(self, t: np.ndarray, outside: np.ndarray, values: Mapping[str, np.ndarray]) -> None:
+        """The next rows: their times, where they are outside, the regime variables there."""
+        if self._open is not None and not (outside.size and outside[0]):
+            self._close()
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], outside.astype(int), [0]))))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            if self._open is None:
+                self._open = {"start_s": float(t[start]), "extremes": {}, "exceeded": set()}
+            self._open["end_s"] = float(t[stop - 1])
+            for name, x in values.items():
+                block = x[start:stop]
+                if not np.isfinite(block).any():
+                    continue
+                top, bottom = float(np.nanmax(block)), float(np.nanmin(block))
+                low, high = self.regime[name]
+                if top > high or bottom < low:
+                    self._open["exceeded"].add(name)
+                old = self._open["extremes"].get(name)
+                self._open["extremes"][name] = (
+                    (top, bottom) if old is None else (max(old[0], top), min(old[1], bottom))
+                )
+            if stop < outside.size:
+                self._close()
+
+    def add_held_back(self, name: str, t: np.ndarray, held: np.ndarray, ratio: np.ndarray) -> None:
+        """The next rows of one check: where the gate held an exceedance back, and the statistic there."""
+        episode = self._episodes.pop(name, None)
+        if episode is not None and held.size and held[0]:
+            self._episodes[name] = episode
+        elif episode is not None:
+            self._held.append({"signal": name, "t_s": episode[0], "peak": episode[1]})
+        edges = np.flatnonzero(np.diff(np.concatenate(([0], held.astype(int), [0]))))
+        for start, stop in zip(edges[::2], edges[1::2], strict=True):
+            peak = float(np.nanmax(ratio[start:stop]))
+            current = self._episodes.get(name)
+            if current is None:
+                self._episodes[name] = [float(t[start]), peak]
+            else:
+                current[1] = max(current[1], peak)
+            if stop < held.size:
+                first, top = self._episodes.pop(name)
+                self._held.append({"signal": name, "t_s": first, "peak": top})
+
+    def finish(self) -> tuple[dict[str, Any], ...]:
+        """The intervals, each with the exceedances held back that began in it or in the hold after it."""
+        if self._open is not None:
+            self._close()
+        for name in list(self._episodes):
+            first, top = self._episodes.pop(name)
+            self._held.append({"signal": name, "t_s": first, "peak": top})
+        out = [{**interval, "exceedances": []} for interval in self.intervals]
+        for item in sorted(self._held, key=lambda e: (e["t_s"], e["signal"])):
+            home = next((iv for iv in reversed(out) if iv["start_s"] <= item["t_s"]), None)
+            if home is not None:
+                home["exceedances"].append(item)
+        return tuple(out)
+
+
 def _decide_sensor(
     fired: frozenset[str],
     patterns: Mapping[str, Mapping[frozenset[str], int]],
@@ -916,49 +1023,41 @@ class HealthMonitor:
                 out[name] = [float(values.min()), float(values.max())]
         return out
 
-    def _outside_regime(self, p: _Prepared) -> tuple[np.ndarray, list[dict[str, Any]], list[str]]:
-        """Samples at which ``p`` is outside the trained regime; the intervals in words; variables not read.
+    def _regime_state(self, p: _Prepared) -> tuple[np.ndarray, dict[str, np.ndarray], list[str]]:
+        """Samples at which ``p`` is outside the trained regime, the regime variables read, and those the
+        flight cannot give (no column, or no finite value).
 
-        A sample is outside when any regime variable the monitor and the flight both have lies beyond the
-        training range. Intervals are the maximal runs of such samples, each with what was exceeded.
+        A sample is outside when any regime variable the monitor and the flight both have lies beyond its
+        training range (after the ``skip_s`` warm-up, as every check).
         """
-        n = p.t.shape[0]
-        outside = np.zeros(n, dtype=bool)
-        beyond: dict[str, np.ndarray] = {}
+        outside = np.zeros(p.t.shape[0], dtype=bool)
+        values: dict[str, np.ndarray] = {}
         unread = []
         for name, (low, high) in self.regime.items():
-            values = _regime_signal(p.columns, name)
-            if values is None:
+            signal = _regime_signal(p.columns, name)
+            if signal is None:
                 unread.append(name)
                 continue
+            values[name] = signal
             with np.errstate(invalid="ignore"):
-                mask = (values < low) | (values > high)
-            beyond[name] = mask
-            outside |= mask
+                outside |= (signal < low) | (signal > high)
         outside &= p.t - p.t[0] >= self.skip_s
-        intervals = []
-        edges = np.flatnonzero(np.diff(np.concatenate(([0], outside.astype(int), [0]))))
-        for start, stop in zip(edges[::2], edges[1::2], strict=True):
-            words = []
-            for name, mask in beyond.items():
-                if mask[start:stop].any():
-                    values = _regime_signal(p.columns, name)[start:stop]  # type: ignore[index]
-                    low, high = self.regime[name]
-                    top = float(np.nanmax(values))
-                    extreme = top if top > high else float(np.nanmin(values))
-                    words.append(
-                        f"{REGIME_VARIABLES[name][1]} reached {extreme:.1f}, trained range "
-                        f"{low:.1f} .. {high:.1f}"
-                    )
-            intervals.append(
-                {
-                    "start_s": float(p.t[start]),
-                    "end_s": float(p.t[stop - 1]),
-                    "reason": "; ".join(words),
-                    "exceedances": [],
-                }
-            )
-        return outside, intervals, unread
+        return outside, values, unread
+
+    def _gate(self, fitted: Any, ratio: np.ndarray, outside: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The statistic (threshold units) as the alarm reads it, and the samples above 1 the gate held back.
+
+        An actuator check whose statistic has read a sample outside the trained regime (within
+        :meth:`_regime_hold_s` of it) alarms only above ``regime_margin``; sensor checks are not gated.
+        """
+        none = np.zeros(ratio.shape[0], dtype=bool)
+        if self._kind(fitted) != "actuator" or self.regime_margin <= 1.0 or not outside.any():
+            return ratio, none
+        hold = round(self._regime_hold_s(fitted) / float(self.dt))  # type: ignore[arg-type]
+        gated = np.convolve(outside.astype(float), np.ones(hold + 1))[: ratio.shape[0]] > 0
+        effective = np.where(gated, ratio / self.regime_margin, ratio)
+        above = np.nan_to_num(ratio, nan=0.0) > 1.0
+        return effective, above & ~(np.nan_to_num(effective, nan=0.0) > 1.0)
 
     def _regime_hold_s(self, fitted: Any) -> float:
         """How long after an outside sample a check's statistic still reads it: its regressors' longest lag
@@ -1087,7 +1186,9 @@ class HealthMonitor:
             raise ConfigurationError("monitor: not fitted (call fit() or load a monitor file)")
         p = _prepare(record, "record", self.dt)
         t = p.t
-        outside, regime_intervals, regime_unread = self._outside_regime(p)
+        outside, regime_values, regime_unread = self._regime_state(p)
+        track = RegimeTrack(self.regime)
+        track.add_regime(t, outside, regime_values)
         results: list[CheckResult] = []
         columns_ran: list[tuple[Any, np.ndarray]] = []
         for fitted in self._fitted_checks():
@@ -1109,28 +1210,10 @@ class HealthMonitor:
                     )
                 )
                 continue
-            ratio = self._statistic(fitted, p) / threshold
-            if kind == "actuator" and outside.any() and self.regime_margin > 1.0:
-                hold = round(self._regime_hold_s(fitted) / p.dt)
-                gated = np.convolve(outside.astype(float), np.ones(hold + 1))[: t.shape[0]] > 0
-                effective = np.where(gated, ratio / self.regime_margin, ratio)
-                if self._raises(fitted):
-                    above = np.nan_to_num(ratio, nan=0.0) > 1.0
-                    suppressed = above & ~(np.nan_to_num(effective, nan=0.0) > 1.0)
-                    edges = np.flatnonzero(np.diff(np.concatenate(([0], suppressed.astype(int), [0]))))
-                    for start, stop in zip(edges[::2], edges[1::2], strict=True):
-                        home = next(
-                            (iv for iv in reversed(regime_intervals) if iv["start_s"] <= t[start]),
-                            regime_intervals[0],
-                        )
-                        home["exceedances"].append(
-                            {
-                                "signal": check.name,
-                                "t_s": float(t[start]),
-                                "peak": float(np.nanmax(ratio[start:stop])),
-                            }
-                        )
-                ratio = effective
+            raw = self._statistic(fitted, p) / threshold
+            ratio, held_back = self._gate(fitted, raw, outside)
+            if self._raises(fitted):
+                track.add_held_back(check.name, t, held_back, raw)
             if not np.isfinite(ratio).any():
                 results.append(
                     CheckResult(
@@ -1190,7 +1273,7 @@ class HealthMonitor:
             monitored_from_s=min(monitored) if monitored else None,
             duration_s=float(t[-1] - t[0] + p.dt),
             notes=notes,
-            outside_trained_regime=tuple(regime_intervals),
+            outside_trained_regime=track.finish(),
             regime_margin=self.regime_margin,
         )
 
