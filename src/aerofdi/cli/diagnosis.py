@@ -76,7 +76,16 @@ def diagnose_command(
     ),
     window_s: float = typer.Option(0.5, "--window", help="Discrepancy window (s)."),
     threshold: float = typer.Option(4.0, "--threshold", help="Equality threshold (multiples of the spread)."),
-    atol: float = typer.Option(0.075, "--atol", help="Floor of the spreads (deg)."),
+    atol: float = typer.Option(
+        0.075, "--atol", help="Floor of the spreads (deg; aerofdi: of the two tests with the estimate)."
+    ),
+    link_atol: float | None = typer.Option(
+        None,
+        "--link-atol",
+        help="aerofdi: floor of the command-linkage-sensor test's spread (deg; default the method's, "
+        "see docs/diagnosis.md). Raise it to the actuator's healthy following error when the linkage "
+        "lags its command, or give a --healthy span.",
+    ),
     output: Path | None = typer.Option(
         None, "-o", "--output", help="Write the case of each sample (aerofdi: the declared case)."
     ),
@@ -99,13 +108,18 @@ def diagnose_command(
         record = read_flight_file(flight)
         if method not in METHODS:
             raise ConfigurationError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
+        if link_atol is not None and method != "aerofdi":
+            raise ConfigurationError("--link-atol: only the aerofdi method has this floor")
         if healthy is None:
             span: Any = "default"
         else:
             span = None if healthy == "none" else parse_span(healthy, "healthy")
         with printed_warnings(make_console(stderr=True)):  # each aerofdi warning once, as a plain line
             if method == "aerofdi":
-                settings = RobustSettings(r=r, l=l, window_s=window_s, threshold=threshold, atol=atol)
+                chosen = {} if link_atol is None else {"link_atol": link_atol}
+                settings = RobustSettings(
+                    r=r, l=l, window_s=window_s, threshold=threshold, atol=atol, **chosen
+                )
                 report = diagnose_record(record, model, method="aerofdi", healthy=span, settings=settings)
             else:
                 report = diagnose_record(

@@ -98,7 +98,11 @@ class RobustSettings:
     threshold : float
         A pair is equal while its windowed RMS is at most ``threshold`` spreads.
     atol : float
-        Model-error floor of every spread, in the inputs' units (deg).
+        Model-error floor of the spreads of the two pairs with the estimate, in the inputs' units (deg).
+    link_atol : float or None
+        Floor of the spread of the command-linkage-sensor pair (deg). No model enters that comparison,
+        so its floor is the sensor's resolution and the actuator's healthy following error, not a model
+        error; ``None``: ``atol`` (every pair alike, the behaviour before this setting).
     noise_spread : bool
         Spreads from the record's own noise level (``False``: ``atol`` only, or a healthy span).
     persistence_s : float
@@ -145,6 +149,7 @@ class RobustSettings:
     window_s: float = 0.5
     threshold: float = 4.0
     atol: float = 0.075
+    link_atol: float | None = 0.02
     noise_spread: bool = True
     persistence_s: float = 0.25
     surface_persistence_s: float = 0.5
@@ -178,6 +183,8 @@ class RobustSettings:
             object.__setattr__(self, name, as_positive_float(name, getattr(self, name)))
         for name in ("window_s", "threshold", "atol", "persistence_s", "surface_persistence_s"):
             object.__setattr__(self, name, as_positive_float(name, getattr(self, name)))
+        if self.link_atol is not None:
+            object.__setattr__(self, "link_atol", as_positive_float("link_atol", self.link_atol))
         for name in ("regularization", "grace_s", "offtrim"):
             object.__setattr__(self, name, as_positive_float(name, getattr(self, name), allow_zero=True))
 
@@ -569,7 +576,9 @@ class RobustDiagnoser:
             channels.append((index, channel))
             c_i, e_i, l_i = c_low[:, index], estimate[:, index], l_low[:, index]
             noise = np.array([sigma_e[index], sigma_lf[index], np.hypot(sigma_e[index], sigma_lf[index])])
-            spread = np.sqrt(noise**2 + settings.atol**2)
+            link_atol = settings.atol if settings.link_atol is None else settings.link_atol
+            floor = np.array([settings.atol, link_atol, settings.atol])
+            spread = np.sqrt(noise**2 + floor**2)
             if low_healthy is not None:
                 usable = low_healthy & np.isfinite(e_i)
                 if np.count_nonzero(usable) >= 2:
