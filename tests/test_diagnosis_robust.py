@@ -200,6 +200,38 @@ def test_online_persistent_and_scores():
     assert score_run(t, verdicts, {"aileron": 3, "elevator": 1}, {"aileron": 4.0})["healthy_surface_wrong"]
 
 
+def test_a_fault_is_scored_from_when_it_acts_and_one_that_never_acts_is_dormant():
+    from aerofdi.benchmarks.diagnosis import ACTS_DEG, DiagnosisCase, _aggregate, acting_onsets
+
+    t = np.round(np.arange(0.0, 10.0, 0.1), 10)
+    command = np.sin(2 * np.pi * t / 10.0)
+    record = {"t": t}
+    for prefix in ("da", "de", "dr"):
+        record.update({f"{prefix}_cmd": command, f"{prefix}_link_true": command.copy()})
+        record.update({f"{prefix}_link": command.copy(), f"{prefix}_true": command.copy()})
+    record["da_link_true"] = command + np.where(t >= 6.0, 2 * ACTS_DEG, 0.0)  # the linkage departs at 6 s
+    record["da_true"] = record["da_link_true"].copy()  # the surface follows its linkage: no surface fault
+    record["da_link"] = record["da_link_true"].copy()
+    record["de_link"] = command + np.where(t >= 7.3, 0.5, 0.0)  # the sensor departs at 7.3 s
+    record["dr_true"] = command + np.where(t >= 5.5, 0.5 * ACTS_DEG, 0.0)  # below the tolerance
+    linkage = DiagnosisCase((("aileron", "linkage", "rate_saturation", 0.5),))
+    assert acting_onsets(record, linkage, 5.0) == ({"aileron": 6.0}, [])
+    assert acting_onsets(record, linkage, 6.5) == ({"aileron": 6.5}, [])  # acting already: the onset
+    faults = (("elevator", "linkage_sensor", "bias", 0.5), ("rudder", "surface", "scale", 1.5))
+    double = DiagnosisCase(faults, 0.5)
+    assert acting_onsets(record, double, 5.0) == ({"elevator": 7.3}, ["rudder"])
+    surface = DiagnosisCase((("aileron", "surface", "stuck", None),))
+    assert acting_onsets(record, surface, 5.0) == ({}, ["aileron"])  # da_true == da_link_true throughout
+    run = {"healthy_surface_wrong": False, "early": False, "unscored": False}
+    entries = [
+        {**run, "right_fraction": 0.9, "time_s": 1.0, "scored_fraction": 1.0, "dormant": False},
+        {**run, "right_fraction": None, "time_s": None, "scored_fraction": None, "dormant": True},
+    ]
+    out = _aggregate(entries)
+    assert (out["runs"], out["scored_runs"], out["dormant"], out["unscored"]) == (2, 1, 0.5, 0.0)
+    assert (out["right_fraction"], out["never_right"], out["scored_fraction"]) == (0.9, 0.0, 1.0)
+
+
 def test_unscored_runs_are_left_out_of_right_and_time_but_counted():
     from aerofdi.benchmarks.diagnosis import _aggregate
 
@@ -354,6 +386,7 @@ CASE_KEYS = {
     "scored_fraction",
     "scored_runs",
     "unscored",
+    "dormant",
 }
 
 
@@ -397,3 +430,30 @@ def test_benchmark_schema_and_numbers_on_one_case(tmp_path):
     assert "## Targets" in paths["markdown"].read_text()
     assert paths["plot"].stat().st_size > 1000
     assert json.loads(paths["json"].read_text())["methods"]["aerofdi"]["cases"][0]["kind"] == "stuck"
+
+
+def test_a_small_linkage_sensor_bias_is_found_by_the_model_free_test(issue_flights, tmp_path):
+    """The command-linkage-sensor test involves no model: its floor is not the model-error floor.
+
+    A 0.15-deg linkage-sensor bias on the healthy elevator stays under 4 x 0.075 deg (the model-error
+    floor that every pair had before ``link_atol``), so it was never seen; with the default floor of the
+    model-free pair it is declared case 2 soon after it starts, and the surfaces keep their verdicts.
+    """
+    from aerofdi.data.io import read_flight, write_flight
+
+    system, flights = issue_flights
+    record = read_flight(flights["diag-737-rudder-surface-stuck"])
+    start = 40.0
+    record.loc[record["t"] >= start, "de_link"] += 0.15
+    biased = tmp_path / "elevator-sensor-bias.parquet"
+    write_flight(biased, record)
+    verdicts = _verdicts(system, biased)
+    assert verdicts["elevator"]["case"] == 2
+    assert start < verdicts["elevator"]["first_fault_s"] < start + 2.0
+    assert verdicts["rudder"]["case"] == 4
+    assert verdicts["aileron"]["case"] == 1
+    old_floor = _verdicts(system, biased, "--link-atol", "0.075")
+    assert old_floor["elevator"]["case"] == 1
+    code, out = _invoke("diagnose", biased, "--system", system, "--method", "paper2", "--link-atol", "0.02")
+    assert code != 0
+    assert "--link-atol" in out

@@ -66,6 +66,10 @@ def scenario_block(
             "deflection; stuck: frozen where it is at onset",
         },
         "measures": {
+            "onset": "when the fault first acts: its element departs by more than 0.01 deg from where the "
+            "healthy chain puts it (linkage from command, surface from linkage, sensor from linkage); an "
+            "intermittent fault (rate limit, saturation, scale about trim) acts once the manoeuvre "
+            "reaches it",
             "right_fraction": "mean over runs of the fraction of post-onset time with the expected Table 3 "
             "case on the faulty surface(s)",
             "time_to_verdict_median_s": "median over runs of the time from onset to the first sample with "
@@ -75,6 +79,8 @@ def scenario_block(
             "time_to_verdict_median_s and never_right are over these",
             "unscored": "fraction of runs whose aircraft left the envelope (below) before the fault's "
             "onset: nothing after the fault is scored, so they say nothing about its diagnosis",
+            "dormant": "fraction of runs whose faults never act (the manoeuvre never reaches the rate "
+            "limit or the saturation): a healthy flight, scored like one on healthy_surface_wrong only",
             "healthy_surface_wrong": "fraction of runs with a fault verdict on a healthy surface at any time",
             "early_verdict": "fraction of runs with a fault verdict on the faulty surface before its onset",
             "scored_fraction": "mean share of post-onset time scored: samples after the aircraft first "
@@ -207,8 +213,9 @@ def markdown(result: dict[str, Any]) -> str:
         "",
         "| method | aircraft | excitation | noise | turbulence | runs | right | median time (s) | "
         "never right | "
-        "healthy surface wrong | early | scored | unscored runs | healthy h | false verdicts |",
-        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
+        "healthy surface wrong | early | scored | unscored runs | dormant runs | healthy h | "
+        "false verdicts |",
+        "|---|---|---|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|",
     ]
     for name, method in methods.items():
         for s in method["by_setting"]:
@@ -218,7 +225,8 @@ def markdown(result: dict[str, Any]) -> str:
                 f"{_fmt(s['right_fraction'], 1, True)} | {_fmt(s['time_to_verdict_median_s'])} | "
                 f"{_fmt(s['never_right'], 1, True)} | {_fmt(s['healthy_surface_wrong'], 1, True)} | "
                 f"{_fmt(s['early_verdict'], 1, True)} | {_fmt(s['scored_fraction'], 0, True)} | "
-                f"{_fmt(s['unscored'], 1, True)} | {s['healthy_flight_hours']:.2f} | "
+                f"{_fmt(s['unscored'], 1, True)} | {_fmt(s.get('dormant'), 1, True)} | "
+                f"{s['healthy_flight_hours']:.2f} | "
                 f"{s['false_verdicts']} |"
             )
         t = method["totals"]
@@ -227,6 +235,7 @@ def markdown(result: dict[str, Any]) -> str:
             f"{_fmt(t['time_to_verdict_median_s'])} | {_fmt(t['never_right'], 1, True)} | "
             f"{_fmt(t['healthy_surface_wrong'], 2, True)} | {_fmt(t['early_verdict'], 1, True)} | "
             f"{_fmt(t['scored_fraction'], 0, True)} | {_fmt(t['unscored'], 1, True)} | "
+            f"{_fmt(t.get('dormant'), 1, True)} | "
             f"{t['healthy_flight_hours']:.2f} | {t['false_verdicts']} |"
         )
     lines += _component_table(methods)

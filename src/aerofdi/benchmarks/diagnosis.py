@@ -29,9 +29,11 @@ Design
   scored; ``scored_fraction`` reports the share of post-onset time kept): the fraction of post-onset
   time with the expected case on every faulty surface; the time from onset to the first sample with the
   expected case (for a double fault: until both are right); whether any healthy surface had a fault
-  verdict at any time (``healthy_surface_wrong``). A run whose aircraft left the envelope before the
-  fault's onset is ``unscored`` (nothing after the fault counts): it is left out of the right fraction,
-  the time and the never-right share, and reported as the ``unscored`` share of runs. Healthy flights
+  verdict at any time (``healthy_surface_wrong``). "Onset" is when the fault first *acts*
+  (:func:`acting_onsets`): an intermittent fault changes nothing until the manoeuvre reaches it. A run
+  whose aircraft left the envelope before the fault's onset is ``unscored`` (nothing after the fault
+  counts), one whose faults never act is ``dormant`` (the flight is a healthy one); both are left out of
+  the right fraction, the time and the never-right share, and reported as shares of runs. Healthy flights
   (longer, no fault) count false verdicts: each start of a fault verdict on any surface.
 * **Methods.** ``aerofdi`` is the default of ``aerofdi diagnose``
   (:func:`aerofdi.diagnosis.robust.robust_diagnosis`); ``paper2`` is paper 2's method
@@ -131,6 +133,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "adaptive-1.5": {"adaptive_factor": 1.5},
     "no-secondary": {"secondary": False},
     "no-offtrim": {"offtrim": 0.0},
+    "link-atol-as-atol": {"link_atol": None},
     "no-noise-spread": {"noise_spread": False},
     "persistence-0.5": {"persistence_s": 0.5, "surface_persistence_s": 0.5},
 }
@@ -521,12 +524,62 @@ def _fly(flights: list[_Flight], folder: Path, processes: int, say: Progress) ->
 # scoring
 
 
+ACTS_DEG = 0.01
+"""A fault *acts* once the element it sits on departs from where the healthy chain would put it by more
+than this (deg): the linkage from its command, the surface from its linkage, the linkage sensor from the
+linkage. The healthy chain has exactly 0 there; 0.01 deg is a fifth of the smallest spread floor."""
+
+# the pair of noise-free record columns whose difference is a component's fault (faulty minus healthy)
+_DEPARTURE = {
+    "linkage": ("{s}_link_true", "{s}_cmd"),
+    "surface": ("{s}_true", "{s}_link_true"),
+    "linkage_sensor": ("{s}_link", "{s}_link_true"),
+}
+
+
+def acting_onsets(
+    record: dict[str, np.ndarray], case: DiagnosisCase, onset_s: float
+) -> tuple[dict[str, float], list[str]]:
+    """Per faulty surface, the first time its fault acts (:data:`ACTS_DEG`), and the *dormant* surfaces
+    whose fault never acts in the flight.
+
+    An intermittent fault (a rate limit the manoeuvre never reaches, a saturation beyond its deflections,
+    a scale about trim at trim) changes nothing until it acts: before then the flight is the healthy one
+    and no method can see it, so the right fraction and the time to the right verdict count from when it
+    acts. A dormant surface is scored as a healthy one (a fault verdict on it is a wrong verdict).
+    """
+    t = record["t"]
+    nominal = case.onsets(onset_s)
+    acting: dict[str, float] = {}
+    dormant = []
+    for surface, start in nominal.items():
+        prefix = _INPUTS[surface]
+        departure = np.zeros(t.size)
+        for s, component, _kind, _magnitude in case.faults:
+            if s == surface:
+                faulty, healthy = (name.format(s=prefix) for name in _DEPARTURE[component])
+                departure = np.maximum(departure, np.abs(record[faulty] - record[healthy]))
+        acts = np.flatnonzero((t >= start - 1e-9) & (departure > ACTS_DEG))
+        if acts.size:
+            acting[surface] = max(start, float(t[acts[0]]))
+        else:
+            dormant.append(surface)
+    return acting, dormant
+
+
 def _score_fault(
-    t: np.ndarray, verdicts: dict[str, np.ndarray], case: DiagnosisCase, onset: float, scored: np.ndarray
+    record: dict[str, np.ndarray],
+    verdicts: dict[str, np.ndarray],
+    case: DiagnosisCase,
+    onset: float,
+    scored: np.ndarray,
 ) -> dict[str, Any]:
     from aerofdi.diagnosis.scoring import score_run
 
-    return score_run(t, verdicts, case.expected(), case.onsets(onset), scored)
+    acting, _dormant = acting_onsets(record, case, onset)
+    score = score_run(record["t"], verdicts, case.expected(), acting, scored)
+    score["dormant"] = not acting
+    return score
 
 
 # --------------------------------------------------------------------------------------------------
@@ -602,7 +655,6 @@ def _task(flights: list[_Flight]) -> list[dict[str, Any]]:
     out = []
     for flight in flights:
         record = _load(context["folder"], flight)
-        t = record["t"]
         scored = within_envelope(record)
         for noise in settings.noises:
             measured = _noisy(record, noise, flight)
@@ -614,7 +666,7 @@ def _task(flights: list[_Flight]) -> list[dict[str, Any]]:
                     entry["false_verdicts"] = int(starts)
                     entry["hours"] = float(np.count_nonzero(scored)) * settings.dt / 3600.0
                 else:
-                    entry.update(_score_fault(t, verdicts, cases[flight.case], flight.onset_s, scored))
+                    entry.update(_score_fault(record, verdicts, cases[flight.case], flight.onset_s, scored))
                 out.append(entry)
     return out
 
@@ -672,12 +724,14 @@ def _aggregate(entries: list[dict[str, Any]]) -> dict[str, Any]:
     """Measures over runs; right, time and never-right over the scored runs only (``unscored``: the
     share of runs whose aircraft left the envelope before the fault, which say nothing about it)."""
     runs = len(entries)
-    scored = [e for e in entries if not e.get("unscored")]
+    dormant = [e for e in entries if e.get("dormant")]
+    scored = [e for e in entries if not e.get("unscored") and not e.get("dormant")]
     times = [e["time_s"] for e in scored]
     return {
         "runs": runs,
         "scored_runs": len(scored),
-        "unscored": (runs - len(scored)) / runs if runs else None,
+        "unscored": sum(1 for e in entries if e.get("unscored")) / runs if runs else None,
+        "dormant": len(dormant) / runs if runs else None,
         "right_fraction": float(np.mean([e["right_fraction"] for e in scored])) if scored else None,
         "time_to_verdict_median_s": _median(times),
         "never_right": sum(1 for x in times if x is None) / len(scored) if scored else None,
@@ -685,7 +739,9 @@ def _aggregate(entries: list[dict[str, Any]]) -> dict[str, Any]:
         if runs
         else None,
         "early_verdict": sum(1 for e in entries if e["early"]) / runs if runs else None,
-        "scored_fraction": float(np.mean([e["scored_fraction"] for e in entries])) if runs else None,
+        "scored_fraction": float(np.mean([e["scored_fraction"] for e in acting]))
+        if (acting := [e for e in entries if e["scored_fraction"] is not None])
+        else None,
     }
 
 
