@@ -276,6 +276,12 @@ def test_settings_are_checked():
     with pytest.raises(errors.InputValueError):
         RobustSettings(threshold=0)
     assert RobustSettings().to_dict()["cutoff_hz"] == 2.0
+    from aerofdi.benchmarks.diagnosis import DiagnosisBenchmarkSettings
+
+    with pytest.raises(errors.ConfigurationError, match=r"^variants: no-gusts given more than once$"):
+        DiagnosisBenchmarkSettings(variants=("no-gusts", "cutoff-1hz", "no-gusts"))
+    with pytest.raises(errors.ConfigurationError, match=r"^aircraft: 737 given more than once$"):
+        DiagnosisBenchmarkSettings(aircraft=("737", "737"))
 
 
 # --- issue 18's three 737 flights through the command line -----------------------------------------

@@ -129,6 +129,7 @@ VARIANTS: dict[str, dict[str, Any]] = {
     "no-trajectory": {"trajectory": False},
     "no-gusts": {"gusts": False},
     "no-relative": {"relative_ratio": None},
+    "relative-0.5": {"relative_ratio": 0.5},
     "no-adaptive": {"adaptive_s": None},
     "adaptive-1.5": {"adaptive_factor": 1.5},
     "no-secondary": {"secondary": False},
@@ -311,6 +312,9 @@ class DiagnosisBenchmarkSettings:
             unknown = [v for v in values if v not in allowed]
             if unknown or (not values and name != "variants"):
                 raise ConfigurationError(f"{name}: expected some of {', '.join(allowed)}, got {list(values)}")
+            twice = sorted({v for v in values if values.count(v) > 1})
+            if twice:  # a setting flown or a method run twice would count its runs twice
+                raise ConfigurationError(f"{name}: {', '.join(twice)} given more than once")
             object.__setattr__(self, name, values)
         for name in ("healthy_duration_s", "duration_s", "snr"):
             object.__setattr__(self, name, as_positive_float(name, getattr(self, name)))
