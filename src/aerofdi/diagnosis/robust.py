@@ -118,8 +118,11 @@ class RobustSettings:
         (``vt alpha beta``): the wind's share of their rates. Turbulence then goes there instead of into
         the surfaces' estimates.
     relative_ratio : float or None
-        Once command and linkage sensor differ, the estimate sides with the one it is at least this many
-        times closer to (cases 2 and 3; ``None``: the three equality tests alone decide).
+        Once command and linkage sensor differ, the estimate sides with the one whose discrepancy to it is
+        at most this fraction of the other's (cases 2 and 3; ``None``: the three equality tests alone
+        decide). 0.75, i.e. a third closer: measured against 0.5 (twice as close) on two benchmark seeds,
+        light-turbulence right +1.2 to +6.4 points, calm air -0.3 to +0.8, no wrong verdict on a healthy
+        surface added (``docs/diagnosis.md``).
     adaptive_s : float or None
         The spreads of the two pairs with the estimate are at least ``adaptive_factor`` times the median of
         their windowed RMS over this trailing span (ending before the current window): the record's own
@@ -156,7 +159,7 @@ class RobustSettings:
     secondary: bool = True
     grace_s: float = 1.0
     gusts: bool = True
-    relative_ratio: float | None = 0.5
+    relative_ratio: float | None = 0.75
     adaptive_s: float | None = 30.0
     adaptive_factor: float = 2.0
     adaptive_step_s: float = 0.5
