@@ -23,7 +23,7 @@ records (``aerofdi.read_flight``: columns ``t p q r phi theta psi vt_kt alpha be
    fired set; then every sensor that all fired residuals read is a fault hypothesis (a bias, a drift and
    a scale/stuck part from the onset the alarming residual's own GLR estimates), whose exact signatures
    on every residual it reaches explain part of the whitened residuals; the sensor whose likelihood
-   ratio beats every other by ``decision_ratio`` (100) is named, else ``"undetermined"``.
+   ratio beats every other by ``decision_ratio`` (10) is named, else ``"undetermined"``.
    ``isolation="patterns"`` keeps the first monitor's decision instead (:func:`aerofdi.learn_patterns`:
    reference faults — a bias of ``reference_bias`` noise stds and a drift of ``reference_drift`` noise
    stds per second — injected at ``pattern_onsets_s`` of every training flight; the fired sets are
@@ -186,6 +186,10 @@ class IsolationMonitor:
         How the faulty sensor is named (module notes).
     decision_ratio : float
         Likelihood ratio the named hypothesis must reach against every other (``isolation="hypotheses"``).
+        10 (odds of 10:1; 100 before): measured on the full detection benchmark, gyro drifts in light
+        turbulence are named in 95-100 % of the runs instead of 88-97 % and still never after another
+        sensor; over every fault kind 4 runs more are named right for each one more named wrong
+        (``docs/isolation.md``). A monitor file keeps the ratio it was fitted with.
     hypothesis_onsets : int
         Onsets the hypotheses try (the alarming residual's most likely ones).
 
@@ -217,7 +221,7 @@ class IsolationMonitor:
         reference_drift: float = 2.0,
         pattern_horizon_s: float = 30.0,
         isolation: str = "hypotheses",
-        decision_ratio: float = 100.0,
+        decision_ratio: float = 10.0,
         hypothesis_onsets: int = 1,
     ) -> None:
         self.bank = ResidualBank(specs)
