@@ -382,7 +382,7 @@ def health_file(monitor: Any, path: str | os.PathLike[str], *, chunk_rows: int =
     joined; the decision is made on the rows from the first alarm to the end of the sensor hold.
     """
     from aerofdi.monitoring.health_checks import FRESH, refuse_leaks
-    from aerofdi.monitoring.health_monitor import IMU_COLUMNS, REGIME_VARIABLES, RegimeTrack, _prepare
+    from aerofdi.monitoring.health_monitor import IMU_COLUMNS, RegimeTrack, _prepare, report_notes
     from aerofdi.monitoring.health_report import Alarm, CheckResult, HealthReport
 
     if not monitor.is_fitted:
@@ -525,15 +525,7 @@ def health_file(monitor: Any, path: str | os.PathLike[str], *, chunk_rows: int =
         columns_ran, 0 if first_alarm is not None else None, np.concatenate(held_t) if held_t else np.zeros(0)
     )
     monitored = [state[f.check.name]["from"] for f, _ in columns_ran]
-    notes = tuple(
-        f"{count} repeated IMU messages ({name} group) were treated as missing samples"
-        for name, count in repeated.items()
-        if count
-    ) + tuple(
-        f"the trained regime's {REGIME_VARIABLES[name][1]} could not be checked: the flight has no such data"
-        for name in monitor.regime
-        if name in (unread or set())
-    )
+    notes = report_notes(repeated, [name for name in monitor.regime if name in (unread or set())])
     return HealthReport(
         first_alarm_s=first_alarm,
         alarms=tuple(sorted(alarms, key=lambda a: (a.start_s, a.check))),

@@ -591,6 +591,19 @@ def _prepare(item: Any, what: str, dt: float | None) -> _Prepared:
     return _Prepared(columns, t, float(step), healthy_mask(item, t), leak_columns(item), repeated)
 
 
+def report_notes(repeated: Mapping[str, int], unread: Sequence[str]) -> tuple[str, ...]:
+    """The report's notes on the data: repeated IMU messages per group, and the trained regime's variables
+    the flight cannot give (``unread``, in the monitor's order)."""
+    return tuple(
+        f"{count} repeated IMU messages ({name} group) were treated as missing samples"
+        for name, count in repeated.items()
+        if count
+    ) + tuple(
+        f"the trained regime's {REGIME_VARIABLES[name][1]} could not be checked: the flight has no such data"
+        for name in unread
+    )
+
+
 class RegimeTrack:
     """The intervals outside the trained regime and the exceedances the gate held back, built block by block
     (consecutive rows; one block for a flight in memory, one per window for a file read in windows).
@@ -1256,15 +1269,7 @@ class HealthMonitor:
             first = int(hits[0]) if hits.size else None
         decision = self._decide(columns_ran, first, t, p)
         monitored = [float(t[np.flatnonzero(np.isfinite(r))[0]]) for _, r in columns_ran]
-        notes = tuple(
-            f"{count} repeated IMU messages ({name} group) were treated as missing samples"
-            for name, count in p.repeated.items()
-            if count
-        ) + tuple(
-            f"the trained regime's {REGIME_VARIABLES[name][1]} could not be checked: the flight has no "
-            "such data"
-            for name in regime_unread
-        )
+        notes = report_notes(p.repeated, regime_unread)
         return HealthReport(
             first_alarm_s=None if first is None else float(t[first]),
             alarms=tuple(alarms),
