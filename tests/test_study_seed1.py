@@ -281,3 +281,15 @@ def test_noise_only_level_matches_monte_carlo():
 def test_bad_settings_name_the_argument(changes, argument):
     with pytest.raises(errors.InputValueError, match=f"^{argument}"):
         Seed1Settings(**changes)
+
+
+def test_figures_draw_beside_a_folder_named_like_a_mathtext_font(study, tmp_path, monkeypatch):
+    """The README's own ``--output-dir cal/`` leaves a folder ``cal`` in the working directory; matplotlib
+    (3.11) resolves the font of ``\\mathcal`` by that name and opened the folder (IsADirectoryError in
+    ``aerofdi demo``). No figure may depend on what the working directory holds."""
+    result, _ = study
+    (tmp_path / "cal").mkdir()
+    monkeypatch.chdir(tmp_path)
+    report = Report("seed1", tmp_path / "out")
+    result.add_to_report(report)
+    assert len(report.figures) == 4

@@ -65,7 +65,7 @@ def figure_markov(result: Seed1Result) -> Any:
     units = "; ".join(f"{', '.join(names)}: {out_units} per {unit}" for unit, names in groups.items())
     ax.set_ylabel(f"Markov parameter $\\hat H_j$\n[{units}]")
     ax.set_title(
-        f"Identified transmissibility $\\mathcal{{T}}(q,\\hat\\theta)$ (eq. 20): r = {s.r}, d = {s.d}, "
+        f"Identified transmissibility $T(q,\\hat\\theta)$ (eq. 20): r = {s.r}, d = {s.d}, "
         f"trained on samples {s.train[0]}-{s.train[1]}",
         fontsize=10,
     )
