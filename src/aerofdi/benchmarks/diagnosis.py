@@ -743,8 +743,8 @@ def _aggregate(entries: list[dict[str, Any]]) -> dict[str, Any]:
         if runs
         else None,
         "early_verdict": sum(1 for e in entries if e["early"]) / runs if runs else None,
-        "scored_fraction": float(np.mean([e["scored_fraction"] for e in acting]))
-        if (acting := [e for e in entries if e["scored_fraction"] is not None])
+        "scored_fraction": float(np.mean([e["scored_fraction"] for e in with_fraction]))
+        if (with_fraction := [e for e in entries if e["scored_fraction"] is not None])  # not dormant
         else None,
     }
 
