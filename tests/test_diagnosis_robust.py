@@ -463,3 +463,30 @@ def test_a_small_linkage_sensor_bias_is_found_by_the_model_free_test(issue_fligh
     code, out = _invoke("diagnose", biased, "--system", system, "--method", "paper2", "--link-atol", "0.02")
     assert code != 0
     assert "--link-atol" in out
+
+
+def test_an_airspeed_schedule_through_the_cli(issue_flights, tmp_path):
+    """'linearize --airspeeds --throttle' writes one model per airspeed; 'diagnose' blends them with the
+    throttle known and keeps the issue's verdicts; a schedule with paper2 or an unknown input is refused."""
+    _, flights = issue_flights
+    stem = tmp_path / "sched.npz"
+    code, out = _invoke(
+        "linearize", "diag-737-healthy", "--outputs", "u,v,w,p,q,r", "--throttle",
+        "--airspeeds", "225,250,275", "-o", stem,
+    )  # fmt: skip
+    assert code == 0, out
+    members = [tmp_path / f"sched-{speed}kt.npz" for speed in (225, 250, 275)]
+    assert all(path.exists() for path in members), out
+    systems = [arg for path in members for arg in ("--system", path)]
+    name = "diag-737-aileron-linkage-stuck-snr50"
+    verdicts = _verdicts(systems[1], flights[name], *systems[2:], "--known-input", "thr")
+    assert {surface: verdicts[surface]["case"] for surface in ISSUE_CASES[name]} == ISSUE_CASES[name]
+    assert "engine" not in verdicts  # the known throttle is not diagnosed
+    assert 20.0 < verdicts["aileron"]["first_fault_s"] < 22.0
+    code, out = _invoke("diagnose", flights[name], *systems, "--method", "paper2")
+    assert code != 0
+    assert "paper2 takes one model" in out
+    code, out = _invoke("diagnose", flights[name], *systems, "--known-input", "flaps")
+    assert code != 0
+    assert "--known-input" in out
+    assert "flaps" in out

@@ -22,7 +22,7 @@ def scenario_block(
 ) -> dict[str, Any]:
     """Everything needed to read and rerun the figures."""
     from aerofdi._version import package_version
-    from aerofdi.benchmarks.diagnosis import VARIANTS
+    from aerofdi.benchmarks.diagnosis import SCHEDULE_FACTORS, SCHEDULE_SETTINGS, VARIANTS
     from aerofdi.diagnosis.robust import RobustSettings
 
     fault_flights = sum(1 for f in flights if f.role == "fault")
@@ -32,7 +32,9 @@ def scenario_block(
         "aerofdi_version": package_version(),
         "aircraft": trims,
         "model": "aerofdi.sim.linearize at the trim point, outputs u v w p q r, inputs da de dr (deg), "
-        f"zero-order hold at {settings.dt:g} s",
+        f"zero-order hold at {settings.dt:g} s (paper2); aerofdi: an airspeed schedule of such models "
+        f"with the throttle as a fourth input, at {', '.join(f'{f:g}' for f in SCHEDULE_FACTORS)} x the "
+        "trim airspeed (aircraft.schedule_airspeeds_kt; the ones JSBSim cannot trim are skipped)",
         "settings": settings.to_dict(),
         "flights": {
             "fault": fault_flights,
@@ -90,8 +92,10 @@ def scenario_block(
         },
         "methods": {
             "aerofdi": {
-                "description": "aerofdi.diagnosis.robust (aerofdi diagnose default)",
-                "settings": RobustSettings().to_dict(),
+                "description": "aerofdi.diagnosis.robust (aerofdi diagnose's defaults) with the airspeed "
+                "schedule and the throttle known (aerofdi diagnose --system A --system B ... "
+                "--known-input thr)",
+                "settings": RobustSettings(**SCHEDULE_SETTINGS).to_dict(),
             },
             "paper2": {
                 "description": "paper 2 as published: eq. (21) with ERA L_r, r = 20, l = 2 at 100 Hz on the "

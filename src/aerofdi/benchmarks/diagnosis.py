@@ -9,9 +9,12 @@ Design
   the flight, which is what drives the aircraft off the trim point of the linear model. Each run is its
   own flight: its own seed (1-deg random pre-manoeuvre, excitation draw, turbulence realization) and fault
   onset (uniform in ``onset_range_s``). Aircraft ``c172p`` (8000 ft, 100.58 kt, paper 1's and 2's
-  condition of the shipped scenarios) and ``737`` (8000 ft, 250 kt, the condition of issue 18), each
-  with one linear model from :func:`aerofdi.sim.linearize` at its trim point, outputs
-  ``u v w p q r`` (paper 2's ``u v p r`` plus ``w q``: see :mod:`aerofdi.studies.seed2`).
+  condition of the shipped scenarios) and ``737`` (8000 ft, 250 kt, the condition of issue 18), and the
+  GTM when its database is set. Paper 2's method gets one linear model from
+  :func:`aerofdi.sim.linearize` at the trim point, outputs ``u v w p q r`` (paper 2's ``u v p r`` plus
+  ``w q``: see :mod:`aerofdi.studies.seed2`); aerofdi gets an airspeed schedule of such models
+  (:data:`SCHEDULE_FACTORS` x the trim airspeed, :func:`aerofdi.sim.linearize_schedule`, with the
+  throttle as an input taken as known: :mod:`aerofdi.diagnosis.schedule`).
 * **Settings.** Excitation ``paper`` (paper 2's sinusoidal aileron and sawtooth elevator and rudder,
   periods 10, 8, 6 s, with per-flight phases and a common amplitude U(0.8, 1.2) deg) or ``varied``
   (the detection benchmark's sinusoid / multisine / chirp draws); turbulence ``none`` or ``light``
@@ -35,8 +38,9 @@ Design
   counts), one whose faults never act is ``dormant`` (the flight is a healthy one); both are left out of
   the right fraction, the time and the never-right share, and reported as shares of runs. Healthy flights
   (longer, no fault) count false verdicts: each start of a fault verdict on any surface.
-* **Methods.** ``aerofdi`` is the default of ``aerofdi diagnose``
-  (:func:`aerofdi.diagnosis.robust.robust_diagnosis`); ``paper2`` is paper 2's method
+* **Methods.** ``aerofdi`` is ``aerofdi diagnose`` with its default settings given that schedule
+  (``--system`` once per member, ``--known-input thr``; :func:`aerofdi.diagnosis.robust.robust_diagnosis`);
+  ``paper2`` is paper 2's method
   (``method="paper2"``: eq. 21 on the raw outputs at 100 Hz, Table 3 tests with spreads from the first
   10 s of the record, which the onsets leave healthy). Its verdict at a sample is the case of the tests
   once it has held for the test window (0.5 s; the persistence of its record verdict), else ok.
@@ -85,6 +89,14 @@ TURBULENCES = ("none", "light")
 NOISES = ("none", "snr50")
 _OUTPUTS = ("u", "v", "w", "p", "q", "r")
 _TEMPLATE = "seed2-fig08-healthy"
+
+#: aerofdi's airspeed schedule, as fractions of each aircraft's trim airspeed (the trims JSBSim cannot
+#: reach, e.g. the c172p at 130 % of 100.58 kt, are listed in the result's ``scenario.aircraft`` and left
+#: out). The flights' scored samples lie within 0.73-1.65 of the trim airspeed (0.5 and 99.5 percentiles, all
+#: settings); the members are linearized with the throttle, taken as known (``known_inputs``).
+SCHEDULE_FACTORS = (0.9, 1.0, 1.1, 1.2, 1.3)
+#: Settings of aerofdi's method that come with the schedule (the throttle held by each trim differs).
+SCHEDULE_SETTINGS: dict[str, Any] = {"known_inputs": ("thr",)}
 
 #: Trim condition of each aircraft (altitude ft, true airspeed kt).
 AIRCRAFT_TRIMS: dict[str, tuple[float, float]] = {
@@ -611,8 +623,9 @@ def _diagnoser(aircraft: str, name: str) -> Any:
             H = markov_parameters(model.A, model.B, model.C, model.D, 42)
             cache[aircraft, name] = InputReconstructor.from_markov(H, r=20, l=2)
         else:
-            options = {} if name == "aerofdi" else VARIANTS[name]
-            cache[aircraft, name] = RobustDiagnoser(model, RobustSettings(**options))
+            options = {**SCHEDULE_SETTINGS, **({} if name == "aerofdi" else VARIANTS[name])}
+            schedule = _CONTEXT["schedules"][aircraft]
+            cache[aircraft, name] = RobustDiagnoser(schedule, RobustSettings(**options))
     return cache[aircraft, name]
 
 
@@ -753,7 +766,7 @@ def run_diagnosis_benchmark(
     settings: DiagnosisBenchmarkSettings | None = None, *, progress: Progress | None = None
 ) -> dict[str, Any]:
     """Run the benchmark (module notes) and return the ``diagnosis.json`` content."""
-    from aerofdi.sim import linearize
+    from aerofdi.sim import linearize, linearize_schedule
     from aerofdi.sim.trim import TrimCondition
 
     settings = DiagnosisBenchmarkSettings() if settings is None else settings
@@ -786,12 +799,27 @@ def run_diagnosis_benchmark(
 
         mark = time.perf_counter()
         say(f"linearizing {', '.join(settings.aircraft)} (outputs {', '.join(_OUTPUTS)})")
-        models, noise_std, trims = {}, {}, {}
+        models, schedules, noise_std, trims = {}, {}, {}, {}
         for aircraft in settings.aircraft:
             altitude, airspeed = AIRCRAFT_TRIMS[aircraft]
             condition = TrimCondition(altitude_ft=altitude, airspeed_kt=airspeed)
             models[aircraft] = linearize(aircraft, condition, list(_OUTPUTS), dt=settings.dt)
-            trims[aircraft] = {"altitude_ft": altitude, "airspeed_kt": airspeed}
+            schedules[aircraft], skipped = linearize_schedule(
+                aircraft,
+                condition,
+                list(_OUTPUTS),
+                [factor * airspeed for factor in SCHEDULE_FACTORS],
+                include_throttle=True,
+                dt=settings.dt,
+            )
+            for speed, _ in skipped:
+                say(f"{aircraft}: no trim at {speed:.1f} kt, left out of the schedule")
+            trims[aircraft] = {
+                "altitude_ft": altitude,
+                "airspeed_kt": airspeed,
+                "schedule_airspeeds_kt": [float(m.trim["vt_kt"]) for m in schedules[aircraft]],
+                "schedule_skipped_kt": [speed for speed, _ in skipped],
+            }
             reference = next(f for f in flights if f.aircraft == aircraft and f.role == "reference")
             clean = _load(folder, reference)
             noise_std[aircraft] = {
@@ -814,6 +842,7 @@ def run_diagnosis_benchmark(
             "settings": settings,
             "cases": cases,
             "models": models,
+            "schedules": schedules,
             "noise_std": noise_std,
             "methods": methods,
         }

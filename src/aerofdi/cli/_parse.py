@@ -9,12 +9,24 @@ import numpy as np
 from aerofdi._validate import as_signal_names
 from aerofdi.errors import InputValueError
 
-__all__ = ["parse_lags", "parse_names", "parse_span"]
+__all__ = ["parse_floats", "parse_lags", "parse_names", "parse_span"]
 
 
 def parse_names(text: str | Sequence[str], what: str) -> list[str]:
     """``"p,q,beta"`` -> ``["p", "q", "beta"]`` (a sequence passes through); empty or repeated names fail."""
     return as_signal_names(what, text)
+
+
+def parse_floats(text: str, what: str) -> list[float]:
+    """``"95,105,115"`` -> ``[95.0, 105.0, 115.0]``; empty lists and non-numbers fail."""
+    parts = [part.strip() for part in text.split(",") if part.strip()]
+    try:
+        values = [float(part) for part in parts]
+    except ValueError:
+        raise InputValueError(f"{what}: expected comma-separated numbers, got {text!r}") from None
+    if not values:
+        raise InputValueError(f"{what}: expected at least one number, got {text!r}")
+    return values
 
 
 def parse_span(text: str | None, what: str) -> tuple[float, float] | None:

@@ -58,7 +58,13 @@ def reconstruct_command(
 
 def diagnose_command(
     flight: Path = typer.Argument(..., help="Flight record with *_cmd, *_link and the model's outputs."),
-    system: Path = _SYSTEM_OPTION,
+    system: list[Path] = typer.Option(
+        ...,
+        "--system",
+        help="Discrete linear model from 'aerofdi linearize' (*.npz). aerofdi: give it several times for an "
+        "airspeed schedule (trims of one aircraft at several airspeeds, e.g. from 'aerofdi linearize "
+        "--airspeeds'), blended by the measured airspeed (docs/diagnosis.md).",
+    ),
     r: int = _WINDOW_OPTION,
     l: int = _DELAY_OPTION,
     method: str = typer.Option(
@@ -86,6 +92,12 @@ def diagnose_command(
         "see docs/diagnosis.md). Raise it to the actuator's healthy following error when the linkage "
         "lags its command, or give a --healthy span.",
     ),
+    known_input: list[str] = typer.Option(
+        [],
+        "--known-input",
+        help="aerofdi: a model input taken as known from its recorded command (e.g. thr with a model "
+        "linearized with --throttle: the schedule's trims hold different throttles); not diagnosed.",
+    ),
     output: Path | None = typer.Option(
         None, "-o", "--output", help="Write the case of each sample (aerofdi: the declared case)."
     ),
@@ -104,19 +116,32 @@ def diagnose_command(
     from aerofdi.errors import AerofdiError, ConfigurationError
 
     try:
-        model = read_system_file(system)
-        record = read_flight_file(flight)
         if method not in METHODS:
             raise ConfigurationError(f"--method: expected one of {', '.join(METHODS)}, got {method!r}")
         if link_atol is not None and method != "aerofdi":
             raise ConfigurationError("--link-atol: only the aerofdi method has this floor")
+        if method != "aerofdi" and (len(system) > 1 or known_input):
+            raise ConfigurationError(
+                "--system, --known-input: paper2 takes one model and reconstructs every input"
+            )
+        models = [read_system_file(path) for path in system]
+        model: Any = models[0] if len(models) == 1 else models
+        unknown = [name for name in known_input if name not in models[0].input_names]
+        if unknown:
+            raise ConfigurationError(
+                f"--known-input: {', '.join(unknown)} not among the model's inputs "
+                f"{', '.join(models[0].input_names)}"
+            )
+        record = read_flight_file(flight)
         if healthy is None:
             span: Any = "default"
         else:
             span = None if healthy == "none" else parse_span(healthy, "healthy")
         with printed_warnings(make_console(stderr=True)):  # each aerofdi warning once, as a plain line
             if method == "aerofdi":
-                chosen = {} if link_atol is None else {"link_atol": link_atol}
+                chosen: dict[str, Any] = {"known_inputs": tuple(known_input)}
+                if link_atol is not None:
+                    chosen["link_atol"] = link_atol
                 settings = RobustSettings(
                     r=r, l=l, window_s=window_s, threshold=threshold, atol=atol, **chosen
                 )

@@ -221,14 +221,21 @@ def linearize_command(
     ),
     continuous: bool = typer.Option(False, "--continuous", help="Write the continuous-time model instead."),
     throttle: bool = typer.Option(False, "--throttle", help="Add the throttle as a fourth input."),
+    airspeeds: str | None = typer.Option(
+        None,
+        "--airspeeds",
+        help="Comma-separated true airspeeds (kt): an airspeed schedule for 'aerofdi diagnose', one model "
+        "per airspeed at the scenario's altitude, written as OUTPUT's stem + '-<airspeed>kt.npz'.",
+    ),
     gtm_database: Path | None = typer.Option(None, "--gtm-database", help=GTM_DATABASE_HELP),
 ) -> None:
     """Linearize the scenario's aircraft at its trim point (JSBSim FGLinearization; da, de, dr in deg)."""
     from rich.console import Console
 
+    from aerofdi.cli._parse import parse_floats
     from aerofdi.data.io import write_linear_model
     from aerofdi.errors import AerofdiError
-    from aerofdi.sim.linearize import linearize
+    from aerofdi.sim.linearize import linearize, linearize_schedule
     from aerofdi.sim.scenario import load_scenario
 
     console = Console()
@@ -237,14 +244,30 @@ def linearize_command(
         loaded = load_scenario(scenario)
         names = [name.strip() for name in outputs.split(",") if name.strip()]
         step = None if continuous else (loaded.run.dt_s if dt is None else dt)
-        with console.status(f"linearizing {loaded.aircraft} at {loaded.trim.describe()}"):
-            model = linearize(loaded.aircraft, loaded.trim, names, include_throttle=throttle, dt=step)
-        path = write_linear_model(output, model)
+        if airspeeds is None:
+            with console.status(f"linearizing {loaded.aircraft} at {loaded.trim.describe()}"):
+                model = linearize(loaded.aircraft, loaded.trim, names, include_throttle=throttle, dt=step)
+            written = [(write_linear_model(output, model), model)]
+        else:
+            speeds = parse_floats(airspeeds, "--airspeeds")
+            with console.status(f"linearizing {loaded.aircraft} at {len(speeds)} airspeeds"):
+                models, skipped = linearize_schedule(
+                    loaded.aircraft, loaded.trim, names, speeds, include_throttle=throttle, dt=step
+                )
+            for speed, reason in skipped:
+                console.print(f"[yellow]no trim at {speed:g} kt, no model written[/]: {reason}")
+            stem = Path(output)
+            written = [
+                (write_linear_model(stem.with_name(f"{stem.stem}-{m.trim['vt_kt']:g}kt{stem.suffix}"), m), m)
+                for m in models
+            ]
     except (AerofdiError, OSError) as exc:
         raise fail(exc) from None
-    kind = "continuous" if model.dt is None else f"discrete, dt = {model.dt:g} s"
-    console.print(
-        f"wrote [bold]{path}[/]: {kind}, {len(model.state_names)} states ({', '.join(model.state_names)}), "
-        f"inputs {', '.join(model.input_names)} (deg), outputs {', '.join(model.output_names)}",
-        highlight=False,
-    )
+    for path, model in written:
+        kind = "continuous" if model.dt is None else f"discrete, dt = {model.dt:g} s"
+        console.print(
+            f"wrote [bold]{path}[/]: {kind}, {len(model.state_names)} states "
+            f"({', '.join(model.state_names)}), inputs {', '.join(model.input_names)} (deg), "
+            f"outputs {', '.join(model.output_names)}",
+            highlight=False,
+        )

@@ -233,7 +233,8 @@ def diagnose_record(
     ----------
     record : DataFrame
     model : LinearModel
-        Discrete model at the record's dt, inputs among ``da de dr thr``.
+        Discrete model at the record's dt, inputs among ``da de dr thr``. ``aerofdi`` also takes a sequence
+        of them: an airspeed schedule (:mod:`aerofdi.diagnosis.schedule`).
     method : {"aerofdi", "paper2"}
         ``"aerofdi"`` (default): :func:`aerofdi.diagnosis.robust.robust_diagnosis` — trajectory
         correction, common low-pass, spreads from the record's noise level, latched verdicts and

@@ -41,6 +41,13 @@ from aerofdi._validate import as_int, as_positive_float
 from aerofdi.data.columns import column, record_dt, record_signals, span_mask
 from aerofdi.diagnosis.decision import decide
 from aerofdi.diagnosis.reconstruction import InputReconstructor
+from aerofdi.diagnosis.schedule import (
+    VELOCITY_OUTPUTS,
+    blend_weights,
+    model_schedule,
+    schedule_epsilon,
+    trim_airspeed,
+)
 from aerofdi.diagnosis.table3 import (
     ENGINE_COMPONENTS,
     SURFACE_COMPONENTS,
@@ -133,6 +140,12 @@ class RobustSettings:
         The trailing median is updated this often.
     adaptive_min_s : float
         History needed before the first test (earlier samples are undetermined, case 0).
+    known_inputs : tuple of str
+        Model inputs taken as known from their recorded commands ``<input>_cmd`` instead of reconstructed
+        and diagnosed: their response is removed from the outputs before eq. (21), like the trajectory
+        correction's (e.g. ``("thr",)`` with a model linearized with the throttle: a trim at another
+        airspeed holds another throttle, and the thrust difference would otherwise be read as an elevator
+        deflection). Inputs the model lacks are ignored.
     offtrim : float
         Weight of the off-trim model-error term of the two pairs with the estimate (0: off). The linear
         model holds the aerodynamic moments' dynamic pressure at its trim value; a surface's moment is
@@ -165,8 +178,13 @@ class RobustSettings:
     adaptive_step_s: float = 0.5
     adaptive_min_s: float = 3.0
     offtrim: float = 1.0
+    known_inputs: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
+        known = self.known_inputs
+        if isinstance(known, str) or not all(isinstance(name, str) for name in known):
+            raise ConfigurationError(f"known_inputs: expected a tuple of input names, got {known!r}")
+        object.__setattr__(self, "known_inputs", tuple(known))
         for name in ("r", "filter_order", "decimate"):
             object.__setattr__(self, name, as_int(name, getattr(self, name), minimum=1))
         object.__setattr__(self, "l", as_int("l", self.l, minimum=0))
@@ -222,10 +240,6 @@ def noise_level(x: Any) -> np.ndarray:
     return 1.4826 * deviation / np.sqrt(6.0)
 
 
-#: Body-axis velocity outputs whose norm is the airspeed of the off-trim term.
-VELOCITY_OUTPUTS = ("u", "v", "w")
-
-
 def offtrim_error(
     velocity: Any, velocity_trim: Any, deflection: Any, window: int, weight: float = 1.0
 ) -> np.ndarray:
@@ -238,14 +252,15 @@ def offtrim_error(
     reads a deflection off by the fraction ``epsilon = V^2 / V_0^2 - 1`` of it: the product of two
     deviations from trim that the linearization drops. The error of the estimate is taken as the
     trailing RMS of ``weight * epsilon(t) * deflection(t)``; ``weight = 1`` is that first-order term and
-    no calibration.
+    no calibration. For an airspeed schedule of models (several trims) ``epsilon`` is that of the blended
+    estimate, :func:`aerofdi.diagnosis.schedule.schedule_epsilon`.
 
     Parameters
     ----------
     velocity : array_like (N, 3)
         Body-axis velocities ``u v w`` (any one speed unit).
-    velocity_trim : array_like (3,)
-        Their trim values (same unit).
+    velocity_trim : array_like (3,) or (K, 3)
+        Their trim values (same unit), one row per member of a schedule.
     deflection : array_like (N,)
         The surface's deflection from its trim value (deg; the command's).
     window : int
@@ -261,22 +276,25 @@ def offtrim_error(
     from aerofdi.diagnosis.table3 import _trailing_rms
 
     velocity = np.asarray(velocity, dtype=float)
-    trim = np.asarray(velocity_trim, dtype=float)
+    trim = np.atleast_2d(np.asarray(velocity_trim, dtype=float))
     deflection = np.asarray(deflection, dtype=float)
     if velocity.ndim != 2 or velocity.shape[1] != 3:
         raise InsufficientDataError(f"velocity: expected shape (N, 3), got {velocity.shape}")
-    if trim.shape != (3,):
-        raise ConfigurationError(f"velocity_trim: expected 3 values, got shape {trim.shape}")
+    if trim.ndim != 2 or trim.shape[1] != 3:
+        raise ConfigurationError(f"velocity_trim: expected 3 values per trim, got shape {trim.shape}")
     if deflection.shape != (velocity.shape[0],):
         raise InsufficientDataError(
             f"deflection: expected {velocity.shape[0]} samples like velocity, got shape {deflection.shape}"
         )
-    speed_trim = float(np.sum(trim**2))
-    if not np.isfinite(speed_trim) or speed_trim <= 0.0:
+    speed_trim = np.sqrt(np.sum(trim**2, axis=1))
+    if not np.all(np.isfinite(speed_trim)) or np.any(speed_trim <= 0.0):
         raise ConfigurationError(f"velocity_trim: the trim airspeed must be positive, got {trim}")
+    order = np.argsort(speed_trim)
+    if np.any(np.diff(speed_trim[order]) <= 0.0):
+        raise ConfigurationError(f"velocity_trim: a schedule needs distinct trim airspeeds, got {trim}")
     window = as_int("window", window, minimum=1)
     weight = as_positive_float("weight", weight, allow_zero=True)
-    epsilon = np.sum(velocity**2, axis=1) / speed_trim - 1.0
+    epsilon = schedule_epsilon(np.sqrt(np.sum(velocity**2, axis=1)), speed_trim[order])
     return _trailing_rms((weight * epsilon * deflection)[:, None], window)[:, 0]
 
 
@@ -394,6 +412,12 @@ def _trailing_median(levels: np.ndarray, settings: RobustSettings, dt: float, wi
     return out
 
 
+def _trim_outputs(model: Any, outputs: list[str], y: np.ndarray, dt: float) -> np.ndarray:
+    """Trim outputs of a model (the record's first second where the model has none)."""
+    y0 = _trim(model, outputs, "y0")
+    return y[: max(1, round(1.0 / dt))].mean(axis=0) if y0 is None else y0
+
+
 def _trim(model: Any, names: list[str], key: str) -> np.ndarray | None:
     trim = getattr(model, "trim", None) or {}
     values = trim.get(key) if isinstance(trim, Mapping) else None
@@ -402,19 +426,106 @@ def _trim(model: Any, names: list[str], key: str) -> np.ndarray | None:
     return np.array([float(values[name]) for name in names])
 
 
+@dataclass(frozen=True)
+class _Member:
+    """One model of a schedule, its reconstruction built (taps of eq. 21 and of the known input)."""
+
+    model: Any
+    reconstructor: InputReconstructor
+    position: int
+    taps: np.ndarray
+    known_taps: np.ndarray
+    gust_states: tuple[str, ...]
+    input_taps: np.ndarray
+
+
+def _member(model: Any, settings: RobustSettings) -> _Member:
+    """The reconstruction of one model: gust inputs, lower rate, eq. (21) and its known-input taps."""
+    factor, r, l = settings.decimate, settings.r, settings.l
+    known = [i for i, name in enumerate(model.input_names) if name in settings.known_inputs]
+    kept = [i for i in range(len(model.input_names)) if i not in known]
+    if not kept:
+        raise ConfigurationError(f"known_inputs: {settings.known_inputs} leave no model input to diagnose")
+    B, D = np.asarray(model.B), np.asarray(model.D)
+    full = model
+    model = replace(
+        model,
+        B=B[:, kept],
+        D=D[:, kept],
+        input_names=tuple(model.input_names[i] for i in kept),
+        input_units=tuple(model.input_units[i] for i in kept) if model.input_units else (),
+    )
+    m = len(kept)
+    augmented = model
+    gust_states: tuple[str, ...] = ()
+    if settings.gusts:
+        states = list(model.state_names)
+        gust_states = tuple(name for name in GUST_STATES if name in states)
+        if gust_states:
+            gust = np.zeros((len(states), len(gust_states)))
+            for index, name in enumerate(gust_states):
+                gust[states.index(name), index] = float(model.dt)
+            augmented = replace(
+                model,
+                B=np.hstack([np.asarray(model.B), gust]),
+                D=np.hstack([np.asarray(model.D), np.zeros((len(model.output_names), gust.shape[1]))]),
+                input_names=(*model.input_names, *(f"gust_{n}" for n in gust_states)),
+                input_units=(),
+            )
+    low = resample_model(augmented, factor)
+    H = markov_parameters(low.A, low.B, low.C, low.D, 2 * r + 2)
+    with warnings.catch_warnings():
+        if gust_states:
+            # The gust inputs add invariant zeros at z = 1 (a steady wind trend against an attitude
+            # offset under gravity). Their zero directions lie in the gust channels: on the 737's model
+            # at 8000 ft / 250 kt a wind trend of 1 ft/s per s in them comes with less than 0.05 deg
+            # on any surface (tests/test_diagnosis_robust.py), so the surface estimates do not inherit
+            # the persistent error the warning is about.
+            warnings.simplefilter("ignore", UnitCircleZeroWarning)
+        reconstructor = InputReconstructor.from_markov(H, r=r, l=l, regularization=settings.regularization)
+    position = reconstructor.position("auto")
+    held = _held_sum(model, factor)
+    C, A = np.asarray(low.C), np.asarray(low.A)
+    H_known = np.zeros((r + 1, C.shape[0], held.shape[1]))
+    propagated = held
+    for i in range(1, r + 1):
+        H_known[i] = C @ propagated
+        propagated = A @ propagated
+    if known:
+        names = tuple(full.input_names[i] for i in known)
+        known_low = resample_model(
+            replace(full, B=B[:, known], D=D[:, known], input_names=names, input_units=()), factor
+        )
+        H_inputs = markov_parameters(known_low.A, known_low.B, known_low.C, known_low.D, r + 1)
+        input_taps = reconstructor.known_input_taps(H_inputs, position)[:, :m]
+    else:
+        input_taps = np.zeros((r + 1, m, 0))
+    return _Member(
+        model=full,
+        reconstructor=reconstructor,
+        position=position,
+        taps=reconstructor._taps(position)[:, :m],
+        known_taps=reconstructor.known_input_taps(H_known, position)[:, :m],
+        gust_states=gust_states,
+        input_taps=input_taps,
+    )
+
+
 class RobustDiagnoser:
-    """aerofdi's diagnosis for one linear model: the reconstruction and its noise gains built once.
+    """aerofdi's diagnosis for one linear model or an airspeed schedule of them, built once.
 
     Parameters
     ----------
-    model : LinearModel
-        Discrete (at the records' dt), inputs among ``da de dr thr``, with trim values.
+    model : LinearModel or sequence of LinearModel
+        Discrete (at the records' dt), inputs among ``da de dr thr``, with trim values. Several models are
+        trims of one aircraft at different airspeeds (:func:`aerofdi.diagnosis.schedule.model_schedule`):
+        each reconstructs the surfaces and the estimates are blended by the measured airspeed.
     settings : RobustSettings, optional
 
     Examples
     --------
     ``RobustDiagnoser(model).diagnose(record)`` equals ``robust_diagnosis(record, model)``; reuse the
-    diagnoser for many records of the same aircraft and trim point.
+    diagnoser for many records of the same aircraft and trim points.
     """
 
     def __init__(self, model: Any, settings: RobustSettings | None = None) -> None:
@@ -423,58 +534,27 @@ class RobustDiagnoser:
         settings = settings or RobustSettings()
         if not isinstance(settings, RobustSettings):
             raise ConfigurationError(f"settings: expected RobustSettings, got {type(settings).__name__}")
-        if getattr(model, "dt", None) is None:
-            raise ConfigurationError(
-                "model: a discrete-time model is required (discretize it at the record's dt)"
-            )
-        for name in model.input_names:
-            if name not in INPUT_SURFACES:
-                raise UnknownSignalError(
-                    f"model: input {name!r} is not a control channel ({', '.join(INPUT_SURFACES)})"
+        models = model_schedule(model)
+        for member in models:
+            if getattr(member, "dt", None) is None:
+                raise ConfigurationError(
+                    "model: a discrete-time model is required (discretize it at the record's dt)"
                 )
-        self.model, self.settings = model, settings
-        factor, r, l = settings.decimate, settings.r, settings.l
-        m = len(model.input_names)
-        augmented = model
-        self.gust_states: tuple[str, ...] = ()
-        if settings.gusts:
-            states = list(model.state_names)
-            self.gust_states = tuple(name for name in GUST_STATES if name in states)
-            if self.gust_states:
-                gust = np.zeros((len(states), len(self.gust_states)))
-                for index, name in enumerate(self.gust_states):
-                    gust[states.index(name), index] = float(model.dt)
-                augmented = replace(
-                    model,
-                    B=np.hstack([np.asarray(model.B), gust]),
-                    D=np.hstack([np.asarray(model.D), np.zeros((len(model.output_names), gust.shape[1]))]),
-                    input_names=(*model.input_names, *(f"gust_{n}" for n in self.gust_states)),
-                    input_units=(),
-                )
-        low = resample_model(augmented, factor)
-        H = markov_parameters(low.A, low.B, low.C, low.D, 2 * r + 2)
-        with warnings.catch_warnings():
-            if self.gust_states:
-                # The gust inputs add invariant zeros at z = 1 (a steady wind trend against an attitude
-                # offset under gravity). Their zero directions lie in the gust channels: on the 737's model
-                # at 8000 ft / 250 kt a wind trend of 1 ft/s per s in them comes with less than 0.05 deg
-                # on any surface (tests/test_diagnosis_robust.py), so the surface estimates do not inherit
-                # the persistent error the warning is about.
-                warnings.simplefilter("ignore", UnitCircleZeroWarning)
-            self.reconstructor = InputReconstructor.from_markov(
-                H, r=r, l=l, regularization=settings.regularization
-            )
-        self.position = self.reconstructor.position("auto")
-        held = _held_sum(model, factor)
-        C, A = np.asarray(low.C), np.asarray(low.A)
-        H_known = np.zeros((r + 1, C.shape[0], held.shape[1]))
-        propagated = held
-        for i in range(1, r + 1):
-            H_known[i] = C @ propagated
-            propagated = A @ propagated
-        self._known_taps = self.reconstructor.known_input_taps(H_known, self.position)[:, :m]
-        self._taps = self.reconstructor._taps(self.position)[:, :m]
-        self._dt = float(model.dt)
+            for name in member.input_names:
+                if name not in INPUT_SURFACES:
+                    raise UnknownSignalError(
+                        f"model: input {name!r} is not a control channel ({', '.join(INPUT_SURFACES)})"
+                    )
+        self.settings = settings
+        self.members = tuple(_member(member, settings) for member in models)
+        #: The schedule's middle member: names, the engine's static gain, the report's reconstruction facts.
+        self.model = models[len(models) // 2]
+        self.gust_states = self.members[0].gust_states
+        self.trim_speeds = np.array([trim_airspeed(member) for member in models]) if len(models) > 1 else None
+        #: The diagnosed inputs and those taken as known (``settings.known_inputs``), in model order.
+        self.inputs = tuple(n for n in self.model.input_names if n not in settings.known_inputs)
+        self.known_inputs = tuple(n for n in self.model.input_names if n in settings.known_inputs)
+        self._dt = float(self.model.dt)
         _, self._impulse = _filter(np.zeros((2, 1)), settings, self._dt)
 
     def diagnose(self, record: Any, *, healthy: tuple[float, float] | None = None) -> Any:
@@ -490,26 +570,34 @@ class RobustDiagnoser:
         if abs(dt - self._dt) > 1e-9 * dt:
             raise TimeBaseError(f"model: its dt = {model.dt:g} s differs from the record's {dt:g} s")
         t = column(record, "t")
-        outputs, inputs = list(model.output_names), list(model.input_names)
+        outputs, inputs = list(model.output_names), list(self.inputs)
         y = record_signals(record, outputs, "model outputs")
-        y0 = _trim(model, outputs, "y0")
-        if y0 is None:
-            y0 = y[: max(1, round(1.0 / dt))].mean(axis=0)
-        u0 = _trim(model, inputs, "u0")
-        u0 = np.zeros(len(inputs)) if u0 is None else u0
         sigma_y = noise_level(y) if settings.noise_spread else np.zeros(len(outputs))
-        deviation = y - y0
         notes: list[str] = []
-        known = None
-        if settings.trajectory:
-            missing = missing_for_correction(record, model)
-            if missing:
-                notes.append(f"trajectory correction off: no {', '.join(missing)}")
-            else:
-                correction = trajectory_correction(record, model)
-                deviation = deviation - correction.output
-                known = correction.known_input
+        deviations, knowns, trims_u = [], [], []
+        for member in self.members:
+            y0 = _trim_outputs(member.model, outputs, y, dt)
+            u0 = _trim(member.model, inputs, "u0")
+            trims_u.append(np.zeros(len(inputs)) if u0 is None else u0)
+            deviation, known = y - y0, None
+            if settings.trajectory:
+                missing = missing_for_correction(record, member.model)
+                if missing:
+                    note = f"trajectory correction off: no {', '.join(missing)}"
+                    if note not in notes:
+                        notes.append(note)
+                else:
+                    correction = trajectory_correction(record, member.model)
+                    deviation = deviation - correction.output
+                    known = correction.known_input
+            deviations.append(deviation)
+            knowns.append(known)
 
+        known_commands = (
+            record_signals(record, [f"{name}_cmd" for name in self.known_inputs], "known input commands")
+            if self.known_inputs
+            else None
+        )
         healthy_mask = span_mask(t, healthy, "healthy") if healthy is not None else None
         commands, sensors, components = [], [], []
         for name in inputs:
@@ -531,22 +619,39 @@ class RobustDiagnoser:
         sigma_l = noise_level(sensor_block) if settings.noise_spread else np.zeros(len(inputs))
 
         # common low-pass, then (optionally) the lower reconstruction rate
-        factor, r, l, j = settings.decimate, settings.r, settings.l, self.position
-        filtered_y, _ = _filter(deviation, settings, dt)
+        factor, r, l = settings.decimate, settings.r, settings.l
         filtered_c, _ = _filter(command_block, settings, dt)
         filtered_l, _ = _filter(sensor_block, settings, dt)
-        y_low, c_low, l_low = filtered_y[::factor], filtered_c[::factor], filtered_l[::factor]
-        if y_low.shape[0] < 2 * r + 2:
+        c_low, l_low = filtered_c[::factor], filtered_l[::factor]
+        if c_low.shape[0] < 2 * r + 2:
             raise InsufficientDataError(
                 f"record: {y.shape[0]} samples are too few for r={r} at decimation {factor}"
             )
-        estimate = _apply_taps(y_low, self._taps, j)
-        if known is not None:
-            filtered_w, _ = _filter(known, settings, dt)
-            estimate = estimate - _apply_taps(filtered_w[::factor], self._known_taps, j)
-        estimate = estimate + u0[None, :]
-
-        sigma_e = _propagated_std(self._taps, self._impulse, factor, sigma_y)
+        speed = None
+        if all(name in outputs for name in VELOCITY_OUTPUTS):
+            columns = [outputs.index(name) for name in VELOCITY_OUTPUTS]
+            # the measured airspeed, low-passed like the rest (before the trajectory correction)
+            speed = np.sqrt(np.sum(_filter(y[:, columns], settings, dt)[0][::factor] ** 2, axis=1))
+        if self.trim_speeds is None:
+            weights = np.ones((c_low.shape[0], 1))
+        else:
+            weights = blend_weights(speed, self.trim_speeds)
+        estimate = np.zeros((c_low.shape[0], len(inputs)))
+        sigma_e = np.zeros(len(inputs))
+        for k, member in enumerate(self.members):
+            j = member.position
+            member_estimate = _apply_taps(_filter(deviations[k], settings, dt)[0][::factor], member.taps, j)
+            if knowns[k] is not None:
+                filtered_w, _ = _filter(knowns[k], settings, dt)
+                member_estimate = member_estimate - _apply_taps(filtered_w[::factor], member.known_taps, j)
+            if self.known_inputs:
+                trim_known = _trim(member.model, list(self.known_inputs), "u0")
+                trim_known = np.zeros(len(self.known_inputs)) if trim_known is None else trim_known
+                moved = _filter(known_commands - trim_known, settings, dt)[0][::factor]
+                member_estimate = member_estimate - _apply_taps(moved, member.input_taps, j)
+            estimate = estimate + weights[:, k, None] * (member_estimate + trims_u[k][None, :])
+            sigma_e = np.maximum(sigma_e, _propagated_std(member.taps, self._impulse, factor, sigma_y))
+        u0_low = weights @ np.vstack(trims_u)  # the blend's trim deflections, per low-rate sample
         sigma_lf = sigma_l * float(np.sqrt(np.sum(self._impulse**2)))
         dt_low = dt * factor
         window = max(1, round(settings.window_s / dt_low))
@@ -560,10 +665,11 @@ class RobustDiagnoser:
         low_healthy = healthy_mask[::factor] if healthy_mask is not None else None
         offtrim = None
         if settings.offtrim > 0.0:
-            if all(name in outputs for name in VELOCITY_OUTPUTS):
+            if speed is not None:
                 columns = [outputs.index(name) for name in VELOCITY_OUTPUTS]
-                # the measured speed, low-passed like the rest (before the trajectory correction)
-                offtrim = (_filter(y[:, columns], settings, dt)[0][::factor], y0[columns])
+                velocity = _filter(y[:, columns], settings, dt)[0][::factor]
+                trims = np.vstack([_trim_outputs(m.model, outputs, y, dt)[columns] for m in self.members])
+                offtrim = (velocity, trims)
             else:
                 notes.append("off-trim model-error term off: no outputs " + " ".join(VELOCITY_OUTPUTS))
         levels_of: dict[str, np.ndarray] = {}
@@ -589,7 +695,9 @@ class RobustDiagnoser:
             levels = discrepancy_levels(c_i, e_i, l_i, window)
             scale = np.broadcast_to(spread, levels.shape).copy()
             if offtrim is not None:
-                model_error = offtrim_error(offtrim[0], offtrim[1], c_i - u0[index], window, settings.offtrim)
+                model_error = offtrim_error(
+                    offtrim[0], offtrim[1], c_i - u0_low[:, index], window, settings.offtrim
+                )
                 with np.errstate(invalid="ignore"):
                     scale[:, [0, 2]] = np.hypot(scale[:, [0, 2]], np.nan_to_num(model_error)[:, None])
             if settings.adaptive_s is not None:
@@ -631,7 +739,7 @@ class RobustDiagnoser:
                 raw = tests(frozen)
                 decisions = decide(raw, persistence, grace=grace, secondary=settings.secondary)
 
-        low_count = y_low.shape[0]
+        low_count = c_low.shape[0]
         hold = np.minimum(np.arange(len(t)) // factor, low_count - 1)  # full-rate sample -> low-rate one
         results = {}
         for index, channel in channels:
@@ -659,9 +767,10 @@ class RobustDiagnoser:
                 "method": "aerofdi",
                 "r": r,
                 "l": l,
-                "position": j,
-                "delay_samples": self.reconstructor.delay(j) * factor,
-                "order": self.reconstructor.n,
+                "position": self.members[0].position,
+                "delay_samples": max(m.reconstructor.delay(m.position) for m in self.members) * factor,
+                "order": self.members[0].reconstructor.n,
+                "schedule_airspeeds": None if self.trim_speeds is None else self.trim_speeds.tolist(),
                 "outputs": outputs,
                 "settings": settings.to_dict(),
                 "noise_std": {name: float(s) for name, s in zip(outputs, sigma_y, strict=True)},
@@ -687,8 +796,9 @@ def robust_diagnosis(
     record : DataFrame
         Uniform ``t``, the model's outputs, ``<input>_cmd`` and ``<input>_link`` (RPM/N1 for the engine);
         for the trajectory correction also ``vt_kt alpha beta theta phi p q r``.
-    model : LinearModel
-        Discrete at the record's dt, inputs among ``da de dr thr``, with trim values.
+    model : LinearModel or sequence of LinearModel
+        Discrete at the record's dt, inputs among ``da de dr thr``, with trim values; several: an airspeed
+        schedule (:mod:`aerofdi.diagnosis.schedule`).
     settings : RobustSettings, optional
     healthy : (start, end) seconds, optional
         A span known to be healthy: each spread is then at least the discrepancy's RMS there.

@@ -41,7 +41,7 @@ from aerofdi.sim.flight import (
     simulate_many,
 )
 from aerofdi.sim.gnss import Gnss
-from aerofdi.sim.linearize import LinearModel, linearize
+from aerofdi.sim.linearize import LinearModel, linearize, linearize_schedule
 from aerofdi.sim.scenario import (
     Noise,
     RunSettings,
@@ -88,6 +88,7 @@ __all__ = [
     "evaluate_chain",
     "fly",
     "linearize",
+    "linearize_schedule",
     "list_scenarios",
     "load_scenario",
     "make_record",

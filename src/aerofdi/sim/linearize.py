@@ -19,6 +19,7 @@ trim values are in :attr:`LinearModel.trim`.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Mapping, Sequence
 from typing import Any
@@ -31,7 +32,7 @@ from aerofdi.sim import _jsbsim
 from aerofdi.sim.aircraft import SURFACES, Aircraft
 from aerofdi.sim.trim import KT_TO_FPS, TrimCondition, TrimResult, trim
 
-__all__ = ["OUTPUTS", "LinearModel", "linearize"]
+__all__ = ["OUTPUTS", "LinearModel", "linearize", "linearize_schedule"]
 
 _STATE_NAMES = {
     "Vt": "vt",
@@ -242,3 +243,64 @@ def linearize(
         trim=trim_data,
     )
     return result if dt is None else result.discretize(dt)
+
+
+def linearize_schedule(
+    aircraft: str | Aircraft,
+    trim_point: TrimCondition,
+    outputs: Sequence[str],
+    airspeeds_kt: Sequence[float],
+    *,
+    include_throttle: bool = False,
+    dt: float | None = None,
+) -> tuple[list[LinearModel], list[tuple[float, str]]]:
+    """Linearize an aircraft at several airspeeds of one trim condition: an airspeed schedule.
+
+    The members share the condition's altitude, flight-path angle and heading; for the diagnosis's blend
+    of them by the measured airspeed see :mod:`aerofdi.diagnosis.schedule`.
+
+    Parameters
+    ----------
+    aircraft, outputs, include_throttle, dt
+        As for :func:`linearize`.
+    trim_point : TrimCondition
+        The condition whose airspeed is replaced by each of ``airspeeds_kt``.
+    airspeeds_kt : sequence of float
+        True airspeeds (kt), at least one, positive and distinct.
+
+    Returns
+    -------
+    models : list of LinearModel
+        One per airspeed at which the aircraft trims, in increasing airspeed.
+    skipped : list of (float, str)
+        The airspeeds at which it does not, with JSBSim's reason (none is dropped silently: the caller
+        reports them).
+
+    Raises
+    ------
+    aerofdi.errors.InputValueError
+        No, non-positive or repeated airspeeds, or a trim point that is not a :class:`TrimCondition`.
+    aerofdi.errors.TrimFailureError
+        The aircraft trims at none of them.
+    """
+    from dataclasses import replace
+
+    from aerofdi.errors import TrimFailureError
+
+    if not isinstance(trim_point, TrimCondition):
+        raise InputValueError(f"trim_point: expected a TrimCondition, got {type(trim_point).__name__}")
+    speeds = sorted(float(v) for v in airspeeds_kt)
+    if not speeds or not all(np.isfinite(v) and v > 0.0 for v in speeds):
+        raise InputValueError(f"airspeeds_kt: expected positive airspeeds, got {list(airspeeds_kt)}")
+    if any(b - a <= 1e-6 * b for a, b in itertools.pairwise(speeds)):
+        raise InputValueError(f"airspeeds_kt: the airspeeds must be distinct, got {list(airspeeds_kt)}")
+    models, skipped = [], []
+    for speed in speeds:
+        condition = replace(trim_point, airspeed_kt=speed)
+        try:
+            models.append(linearize(aircraft, condition, outputs, include_throttle=include_throttle, dt=dt))
+        except TrimFailureError as exc:
+            skipped.append((speed, str(exc)))
+    if not models:
+        raise TrimFailureError(f"airspeeds_kt: the aircraft trims at none of {speeds} kt ({skipped[0][1]})")
+    return models, skipped
