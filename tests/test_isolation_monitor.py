@@ -388,3 +388,25 @@ def test_a_long_record_read_in_windows_gives_the_same_report(monitor, flights, t
         assert [row.pop("max") for row in got["residuals"]] == pytest.approx(maxima, rel=1e-9), label
         assert got == expected, label  # alarms, first alarms, fired set and decision: identical
         assert (chunked.decision_s, chunked.monitored_s) == (memory.decision_s, memory.monitored_s), label
+
+
+def test_a_clipped_air_angle_is_named_by_its_frozen_reading(monitor, flights) -> None:
+    """A saturated angle of attack departs from the true angle, which its reading no longer shows, while
+    the normal accelerometer still follows it: the hypotheses can prefer a_z. The reading itself sits at
+    its limit, without the noise every healthy sample carries, and that names it."""
+    healthy = flights["heldout"][1]
+    alpha = healthy["alpha"].to_numpy()
+    upper = float(np.median(alpha) + 0.5 * np.std(alpha))
+    faulty = healthy.copy()
+    fault = af.Fault("saturation", onset_s=ONSET_S, params={"upper": upper, "lower": -90.0})
+    faulty["alpha"] = fault.apply(healthy["t"].to_numpy(), alpha)
+    report = monitor.evaluate(faulty)
+    assert report.first_alarm_s is not None
+    assert report.decision == "alpha"
+    run = monitor.last_frozen["alpha"]
+    assert run.evident
+    assert healthy["t"].to_numpy()[run.start] >= ONSET_S
+    assert not any(r.evident for s, r in monitor.last_frozen.items() if s != "alpha")
+    # a drift keeps its noise: no frozen reading, the hypotheses decide as before
+    assert monitor.evaluate(_drift(healthy, "q")).decision == "q"
+    assert not any(r.evident for r in monitor.last_frozen.values())

@@ -23,7 +23,9 @@ records (``aerofdi.read_flight``: columns ``t p q r phi theta psi vt_kt alpha be
    fired set; then every sensor that all fired residuals read is a fault hypothesis (a bias, a drift and
    a scale/stuck part from the onset the alarming residual's own GLR estimates), whose exact signatures
    on every residual it reaches explain part of the whitened residuals; the sensor whose likelihood
-   ratio beats every other by ``decision_ratio`` (10) is named, else ``"undetermined"``.
+   ratio beats every other by ``decision_ratio`` (10) is named, else ``"undetermined"``. A candidate
+   whose own reading stops carrying its noise after the onset (stuck, clipped, dead-zoned or rate
+   limited: :mod:`aerofdi.monitoring.frozen`, ``frozen_alpha``) is named whatever the hypotheses say;
    ``isolation="patterns"`` keeps the first monitor's decision instead (:func:`aerofdi.learn_patterns`:
    reference faults — a bias of ``reference_bias`` noise stds and a drift of ``reference_drift`` noise
    stds per second — injected at ``pattern_onsets_s`` of every training flight; the fired sets are
@@ -91,6 +93,7 @@ from aerofdi.errors import (
 )
 from aerofdi.faults import Fault
 from aerofdi.monitoring.bank import DEFAULT_BANK, ResidualBank, ResidualSpec
+from aerofdi.monitoring.frozen import FrozenRun, frozen_run
 from aerofdi.monitoring.hypotheses import decide, estimate_onsets, explain
 from aerofdi.monitoring.isolation_report import FaultOutcome, IsolationReport
 from aerofdi.monitoring.patterns import BankState, fault_window, isolate, learn_patterns, monitor_state
@@ -192,6 +195,12 @@ class IsolationMonitor:
         (``docs/isolation.md``). A monitor file keeps the ratio it was fitted with.
     hypothesis_onsets : int
         Onsets the hypotheses try (the alarming residual's most likely ones).
+    frozen_alpha : float or None
+        A candidate sensor whose reading stops carrying its noise between the earliest onset considered
+        and the decision (a run of vanishing second differences: stuck, saturated, dead-zoned or
+        rate-limited; :mod:`aerofdi.monitoring.frozen`) that a healthy reading at its own earlier rate of
+        repeats produces with probability below this is named, whatever the hypotheses say (with
+        several such sensors the hypotheses decide among them). ``None``: the hypotheses alone.
 
     Attributes
     ----------
@@ -223,6 +232,7 @@ class IsolationMonitor:
         isolation: str = "hypotheses",
         decision_ratio: float = 10.0,
         hypothesis_onsets: int = 1,
+        frozen_alpha: float | None = 1e-6,
     ) -> None:
         self.bank = ResidualBank(specs)
         self.order = as_int("order", order, minimum=0)
@@ -250,6 +260,13 @@ class IsolationMonitor:
             )
         self.isolation = isolation
         self.hypothesis_onsets = as_int("hypothesis_onsets", hypothesis_onsets, minimum=1)
+        if frozen_alpha is not None:
+            frozen_alpha = as_positive_float("frozen_alpha", frozen_alpha)
+            if frozen_alpha >= 1.0:
+                raise ConfigurationError(f"frozen_alpha: a probability below 1, got {frozen_alpha}")
+        self.frozen_alpha = frozen_alpha
+        #: The candidates' frozen-reading runs at the last decision by hypotheses (sensor -> FrozenRun).
+        self.last_frozen: dict[str, FrozenRun] = {}
         self.decision_ratio = as_positive_float("decision_ratio", decision_ratio)
         if self.decision_ratio < 1.0:
             raise ConfigurationError(
@@ -314,6 +331,7 @@ class IsolationMonitor:
             "isolation": self.isolation,
             "decision_ratio": self.decision_ratio,
             "hypothesis_onsets": self.hypothesis_onsets,
+            "frozen_alpha": self.frozen_alpha,
         }
 
     def __repr__(self) -> str:
@@ -955,6 +973,19 @@ class IsolationMonitor:
             phases={c: (phase - lo) % strides[c] for c, phase in phases.items()},
         )
         self.last_explanations = explanations
+        self.last_frozen = {}
+        if self.frozen_alpha is not None:
+            stop = min(len(window["t"]), decision + 1)
+            for sensor in candidates:
+                if sensor in window and earliest < stop:
+                    self.last_frozen[sensor] = frozen_run(
+                        np.asarray(window[sensor], dtype=float), earliest, stop, alpha=self.frozen_alpha
+                    )
+        frozen = [sensor for sensor, run in self.last_frozen.items() if run.evident]
+        if len(frozen) == 1:
+            return frozen[0], (frozen[0],)
+        if frozen:
+            return decide([item for item in explanations if item.sensor in frozen], self.decision_ratio)
         return decide(explanations, self.decision_ratio)
 
     # -- the file ------------------------------------------------------------------------------------
