@@ -32,7 +32,7 @@ from aerofdi.monitoring.isolation_report import describe_decision
 DURATION_S = 150.0
 SNR = 50.0
 ONSET_S = 100.0
-RESULT_KEYS = {"first_alarm_s", "fired", "decision", "candidates", "residuals"}
+RESULT_KEYS = {"first_alarm_s", "fired", "decision", "candidates", "frozen_from_s", "residuals"}
 
 
 def _scenario(name: str, seed: int, excitation):
@@ -406,7 +406,11 @@ def test_a_clipped_air_angle_is_named_by_its_frozen_reading(monitor, flights) ->
     run = monitor.last_frozen["alpha"]
     assert run.evident
     assert healthy["t"].to_numpy()[run.start] >= ONSET_S
+    assert report.frozen_from_s == pytest.approx(healthy["t"].to_numpy()[run.start])
+    assert report.to_dict()["frozen_from_s"] == report.frozen_from_s
     assert not any(r.evident for s, r in monitor.last_frozen.items() if s != "alpha")
     # a drift keeps its noise: no frozen reading, the hypotheses decide as before
-    assert monitor.evaluate(_drift(healthy, "q")).decision == "q"
+    drift = monitor.evaluate(_drift(healthy, "q"))
+    assert drift.decision == "q"
+    assert drift.frozen_from_s is None
     assert not any(r.evident for r in monitor.last_frozen.values())

@@ -162,8 +162,13 @@ def isolate_command(
     if report.first_alarm_s is None:
         console.print(f"decision: no alarm ({report.monitored_s:.1f} s monitored)", highlight=False)
     else:
+        frozen = (
+            ""
+            if report.frozen_from_s is None
+            else f"; its reading has no noise from {report.frozen_from_s:.2f} s: stuck or clipped"
+        )
         console.print(
             f"decision: [bold]{report.text}[/] (first alarm at {report.first_alarm_s:.2f} s; fired: "
-            f"{', '.join(report.fired)})",
+            f"{', '.join(report.fired)}{frozen})",
             highlight=False,
         )

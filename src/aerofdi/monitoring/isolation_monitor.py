@@ -794,6 +794,7 @@ class IsolationMonitor:
             decide=self.isolation == "patterns",
         )
         decision, candidates = result.sensor, result.candidates
+        frozen_from_s = None
         if self.isolation == "hypotheses" and result.alarm_index is not None:
             decision, candidates = self._by_hypotheses(
                 state.record,
@@ -804,6 +805,9 @@ class IsolationMonitor:
                 result,
                 state.phases,
             )
+            run = self.last_frozen.get(str(decision))
+            if run is not None and run.evident:
+                frozen_from_s = float(t[run.start])
         lead = self.latency * dt
         firsts: list[float | None] = []
         maxima: list[float | None] = []
@@ -829,6 +833,7 @@ class IsolationMonitor:
             decision_s=None if result.decision_index is None else float(t[result.decision_index] + lead),
             latency_s=lead,
             monitored_s=float(np.count_nonzero(defined) * dt),
+            frozen_from_s=frozen_from_s,
         )
 
     def evaluate_fault(self, state: BankState, sensor: str, fault: Any, *, horizon_s: float) -> FaultOutcome:

@@ -102,6 +102,9 @@ class IsolationReport:
         The residuals' look-ahead.
     monitored_s : float
         Seconds of the record with a defined statistic.
+    frozen_from_s : float or None
+        When the named sensor's reading stopped carrying its noise (stuck, clipped or rate limited:
+        :mod:`aerofdi.monitoring.frozen`), if that named it; ``None`` when the hypotheses did.
     """
 
     t: np.ndarray
@@ -117,6 +120,7 @@ class IsolationReport:
     decision_s: float | None
     latency_s: float
     monitored_s: float
+    frozen_from_s: float | None = None
 
     @property
     def text(self) -> str:
@@ -124,13 +128,14 @@ class IsolationReport:
         return describe_decision(self.decision, self.candidates)
 
     def to_dict(self) -> dict[str, Any]:
-        """``{"first_alarm_s", "fired", "decision", "candidates", "residuals": [{"name", "threshold",
-        "max", "first_alarm_s"}]}`` (JSON-ready; what ``aerofdi isolate --json`` prints)."""
+        """``{"first_alarm_s", "fired", "decision", "candidates", "frozen_from_s", "residuals": [{"name",
+        "threshold", "max", "first_alarm_s"}]}`` (JSON-ready; what ``aerofdi isolate --json`` prints)."""
         return {
             "first_alarm_s": self.first_alarm_s,
             "fired": list(self.fired),
             "decision": self.decision,
             "candidates": list(self.candidates),
+            "frozen_from_s": self.frozen_from_s,
             "residuals": [
                 {"name": name, "threshold": threshold, "max": maximum, "first_alarm_s": first}
                 for name, threshold, maximum, first in zip(
