@@ -61,3 +61,21 @@ def test_short_runs_and_bad_arguments():
         frozen_run(np.zeros((4, 2)), 0, 3)
     with pytest.raises(errors.ConfigurationError, match="alpha"):
         frozen_run(x, 0, 8, alpha=1.5)
+
+
+def test_a_hypothesis_is_named_only_when_it_explains_more_than_noise_would():
+    """G of one hypothesis under no fault is chi-square with 4 degrees of freedom (its 4 shapes), whose
+    survival function is exp(-x/2) (1 + x/2): the threshold is where that equals significance / K."""
+    from aerofdi.monitoring.hypotheses import Explanation, decide, significant_glr
+
+    for count in (1, 8):
+        x = significant_glr(1e-3, count)
+        assert math.exp(-x / 2) * (1 + x / 2) == pytest.approx(1e-3 / count, rel=1e-9)
+    least = significant_glr(1e-3, 2)
+    weak = [Explanation("az", 16.0, 0, {}), Explanation("alpha", 8.0, 0, {})]  # 4 log units apart
+    strong = [Explanation("az", 160.0, 0, {}), Explanation("alpha", 8.0, 0, {})]
+    assert decide(weak, 10.0) == ("az", ("az",))  # ratio e^4 > 10: named without a floor
+    assert decide(weak, 10.0, least) == ("undetermined", ("az",))  # 16 < 20.3: what noise can do
+    assert decide(strong, 10.0, least) == ("az", ("az",))
+    with pytest.raises(errors.ConfigurationError, match="significance"):
+        significant_glr(1.0, 3)

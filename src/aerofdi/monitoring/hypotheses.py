@@ -50,7 +50,7 @@ from aerofdi.errors import ConfigurationError
 from aerofdi.identification.kinematics import derived_columns
 from aerofdi.monitoring.bank import DIFFERENCE_METHOD, UNDETERMINED, ResidualBank, sources_of
 
-__all__ = ["HYPOTHESIS_SHAPES", "Explanation", "decide", "estimate_onsets", "explain"]
+__all__ = ["HYPOTHESIS_SHAPES", "Explanation", "decide", "estimate_onsets", "explain", "significant_glr"]
 
 #: The parts of a hypothesized sensor fault: a bias, a drift and the reading's own change since the onset.
 HYPOTHESIS_SHAPES = ("impulse", "step", "ramp", "signal")
@@ -311,19 +311,40 @@ def estimate_onsets(
     return chosen or [max(earliest, decision - 1)]
 
 
-def decide(explanations: Sequence[Explanation], ratio: float) -> tuple[str, tuple[str, ...]]:
+def significant_glr(significance: float, hypotheses: int) -> float:
+    """The explained energy a fault-free record exceeds with probability ``significance`` for one of
+    ``hypotheses`` sensors: the chi-square quantile with one degree of freedom per shape of
+    :data:`HYPOTHESIS_SHAPES`, at ``1 - significance / hypotheses`` (Bonferroni).
+
+    Under no fault the whitened residuals are unit white noise and :math:`G_j` (the energy of their
+    projection on the hypothesis's four signatures) is :math:`\\chi^2_4`.
+    """
+    from scipy.stats import chi2
+
+    significance = as_positive_float("significance", significance)
+    if significance >= 1.0:
+        raise ConfigurationError(f"significance: a probability below 1, got {significance}")
+    count = max(1, int(hypotheses))
+    return float(chi2.ppf(1.0 - significance / count, df=len(HYPOTHESIS_SHAPES)))
+
+
+def decide(
+    explanations: Sequence[Explanation], ratio: float, min_glr: float = 0.0
+) -> tuple[str, tuple[str, ...]]:
     """The named sensor (or :data:`UNDETERMINED`) and the sensors within a likelihood ratio ``ratio``.
 
-    The best hypothesis is named when :math:`(G_1 - G_2)/2 \\ge \\ln\\rho`.
+    The best hypothesis is named when :math:`(G_1 - G_2)/2 \\ge \\ln\\rho` and it explains at least
+    ``min_glr`` (:func:`significant_glr`: more than noise would); otherwise the decision is undetermined.
     """
     rho = as_positive_float("ratio", ratio)
     if rho < 1.0:
         raise ConfigurationError(f"ratio: a likelihood ratio of at least 1, got {ratio}")
+    min_glr = as_positive_float("min_glr", min_glr, allow_zero=True)
     if not explanations:
         return UNDETERMINED, ()
     margin = 2.0 * math.log(rho)
     top = explanations[0].glr
     close = tuple(item.sensor for item in explanations if top - item.glr < margin)
-    if len(close) == 1:
+    if len(close) == 1 and top >= min_glr:
         return close[0], close
     return UNDETERMINED, close

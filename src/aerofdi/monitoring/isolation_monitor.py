@@ -94,7 +94,7 @@ from aerofdi.errors import (
 from aerofdi.faults import Fault
 from aerofdi.monitoring.bank import DEFAULT_BANK, ResidualBank, ResidualSpec
 from aerofdi.monitoring.frozen import FrozenRun, frozen_run
-from aerofdi.monitoring.hypotheses import decide, estimate_onsets, explain
+from aerofdi.monitoring.hypotheses import decide, estimate_onsets, explain, significant_glr
 from aerofdi.monitoring.isolation_report import FaultOutcome, IsolationReport
 from aerofdi.monitoring.patterns import BankState, fault_window, isolate, learn_patterns, monitor_state
 from aerofdi.monitoring.sequential import SequentialDetector, calibrate_thresholds
@@ -195,6 +195,12 @@ class IsolationMonitor:
         (``docs/isolation.md``). A monitor file keeps the ratio it was fitted with.
     hypothesis_onsets : int
         Onsets the hypotheses try (the alarming residual's most likely ones).
+    hypothesis_significance : float or None
+        The named hypothesis must explain more than a fault-free record would for one of the candidates
+        with this probability (:func:`aerofdi.monitoring.hypotheses.significant_glr`: 1e-3 over 8
+        candidates needs :math:`G \\ge 22.9`); below it the decision is undetermined. ``None``: any
+        energy. On the benchmark's calm flights the marginal detections of small air-angle faults were
+        named wrongly this way (top energy 6-17), while no right name had less than 40.
     frozen_alpha : float or None
         A candidate sensor whose reading stops carrying its noise between the earliest onset considered
         and the decision (a run of vanishing second differences: stuck, saturated, dead-zoned or
@@ -232,6 +238,7 @@ class IsolationMonitor:
         isolation: str = "hypotheses",
         decision_ratio: float = 10.0,
         hypothesis_onsets: int = 1,
+        hypothesis_significance: float | None = 1e-3,
         frozen_alpha: float | None = 1e-6,
     ) -> None:
         self.bank = ResidualBank(specs)
@@ -265,6 +272,9 @@ class IsolationMonitor:
             if frozen_alpha >= 1.0:
                 raise ConfigurationError(f"frozen_alpha: a probability below 1, got {frozen_alpha}")
         self.frozen_alpha = frozen_alpha
+        if hypothesis_significance is not None:
+            significant_glr(hypothesis_significance, 1)  # checks it
+        self.hypothesis_significance = hypothesis_significance
         #: The candidates' frozen-reading runs at the last decision by hypotheses (sensor -> FrozenRun).
         self.last_frozen: dict[str, FrozenRun] = {}
         self.decision_ratio = as_positive_float("decision_ratio", decision_ratio)
@@ -331,6 +341,7 @@ class IsolationMonitor:
             "isolation": self.isolation,
             "decision_ratio": self.decision_ratio,
             "hypothesis_onsets": self.hypothesis_onsets,
+            "hypothesis_significance": self.hypothesis_significance,
             "frozen_alpha": self.frozen_alpha,
         }
 
@@ -990,8 +1001,11 @@ class IsolationMonitor:
         if len(frozen) == 1:
             return frozen[0], (frozen[0],)
         if frozen:
-            return decide([item for item in explanations if item.sensor in frozen], self.decision_ratio)
-        return decide(explanations, self.decision_ratio)
+            explanations = [item for item in explanations if item.sensor in frozen]
+        least = 0.0
+        if self.hypothesis_significance is not None:
+            least = significant_glr(self.hypothesis_significance, len(explanations))
+        return decide(explanations, self.decision_ratio, least)
 
     # -- the file ------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
