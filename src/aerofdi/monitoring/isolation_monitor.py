@@ -23,7 +23,9 @@ records (``aerofdi.read_flight``: columns ``t p q r phi theta psi vt_kt alpha be
    fired set; then every sensor that all fired residuals read is a fault hypothesis (a bias, a drift and
    a scale/stuck part from the onset the alarming residual's own GLR estimates), whose exact signatures
    on every residual it reaches explain part of the whitened residuals; the sensor whose likelihood
-   ratio beats every other by ``decision_ratio`` (10) is named, else ``"undetermined"``.
+   ratio beats every other by ``decision_ratio`` (10) is named, else ``"undetermined"``. A candidate
+   whose own reading stops carrying its noise after the onset (stuck, clipped, dead-zoned or rate
+   limited: :mod:`aerofdi.monitoring.frozen`, ``frozen_alpha``) is named whatever the hypotheses say;
    ``isolation="patterns"`` keeps the first monitor's decision instead (:func:`aerofdi.learn_patterns`:
    reference faults — a bias of ``reference_bias`` noise stds and a drift of ``reference_drift`` noise
    stds per second — injected at ``pattern_onsets_s`` of every training flight; the fired sets are
@@ -91,7 +93,8 @@ from aerofdi.errors import (
 )
 from aerofdi.faults import Fault
 from aerofdi.monitoring.bank import DEFAULT_BANK, ResidualBank, ResidualSpec
-from aerofdi.monitoring.hypotheses import decide, estimate_onsets, explain
+from aerofdi.monitoring.frozen import FrozenRun, frozen_run
+from aerofdi.monitoring.hypotheses import decide, estimate_onsets, explain, significant_glr
 from aerofdi.monitoring.isolation_report import FaultOutcome, IsolationReport
 from aerofdi.monitoring.patterns import BankState, fault_window, isolate, learn_patterns, monitor_state
 from aerofdi.monitoring.sequential import SequentialDetector, calibrate_thresholds
@@ -192,6 +195,18 @@ class IsolationMonitor:
         (``docs/isolation.md``). A monitor file keeps the ratio it was fitted with.
     hypothesis_onsets : int
         Onsets the hypotheses try (the alarming residual's most likely ones).
+    hypothesis_significance : float or None
+        The named hypothesis must explain more than a fault-free record would for one of the candidates
+        with this probability (:func:`aerofdi.monitoring.hypotheses.significant_glr`: 1e-3 over 8
+        candidates needs :math:`G \\ge 22.9`); below it the decision is undetermined. ``None``: any
+        energy. On the benchmark's calm flights the marginal detections of small air-angle faults were
+        named wrongly this way (top energy 6-17), while no right name had less than 40.
+    frozen_alpha : float or None
+        A candidate sensor whose reading stops carrying its noise between the earliest onset considered
+        and the decision (a run of vanishing second differences: stuck, saturated, dead-zoned or
+        rate-limited; :mod:`aerofdi.monitoring.frozen`) that a healthy reading at its own earlier rate of
+        repeats produces with probability below this is named, whatever the hypotheses say (with
+        several such sensors the hypotheses decide among them). ``None``: the hypotheses alone.
 
     Attributes
     ----------
@@ -223,6 +238,8 @@ class IsolationMonitor:
         isolation: str = "hypotheses",
         decision_ratio: float = 10.0,
         hypothesis_onsets: int = 1,
+        hypothesis_significance: float | None = 1e-3,
+        frozen_alpha: float | None = 1e-6,
     ) -> None:
         self.bank = ResidualBank(specs)
         self.order = as_int("order", order, minimum=0)
@@ -250,6 +267,16 @@ class IsolationMonitor:
             )
         self.isolation = isolation
         self.hypothesis_onsets = as_int("hypothesis_onsets", hypothesis_onsets, minimum=1)
+        if frozen_alpha is not None:
+            frozen_alpha = as_positive_float("frozen_alpha", frozen_alpha)
+            if frozen_alpha >= 1.0:
+                raise ConfigurationError(f"frozen_alpha: a probability below 1, got {frozen_alpha}")
+        self.frozen_alpha = frozen_alpha
+        if hypothesis_significance is not None:
+            significant_glr(hypothesis_significance, 1)  # checks it
+        self.hypothesis_significance = hypothesis_significance
+        #: The candidates' frozen-reading runs at the last decision by hypotheses (sensor -> FrozenRun).
+        self.last_frozen: dict[str, FrozenRun] = {}
         self.decision_ratio = as_positive_float("decision_ratio", decision_ratio)
         if self.decision_ratio < 1.0:
             raise ConfigurationError(
@@ -314,6 +341,8 @@ class IsolationMonitor:
             "isolation": self.isolation,
             "decision_ratio": self.decision_ratio,
             "hypothesis_onsets": self.hypothesis_onsets,
+            "hypothesis_significance": self.hypothesis_significance,
+            "frozen_alpha": self.frozen_alpha,
         }
 
     def __repr__(self) -> str:
@@ -776,6 +805,7 @@ class IsolationMonitor:
             decide=self.isolation == "patterns",
         )
         decision, candidates = result.sensor, result.candidates
+        frozen_from_s = None
         if self.isolation == "hypotheses" and result.alarm_index is not None:
             decision, candidates = self._by_hypotheses(
                 state.record,
@@ -786,6 +816,9 @@ class IsolationMonitor:
                 result,
                 state.phases,
             )
+            run = self.last_frozen.get(str(decision))
+            if run is not None and run.evident:
+                frozen_from_s = float(t[run.start])
         lead = self.latency * dt
         firsts: list[float | None] = []
         maxima: list[float | None] = []
@@ -811,6 +844,7 @@ class IsolationMonitor:
             decision_s=None if result.decision_index is None else float(t[result.decision_index] + lead),
             latency_s=lead,
             monitored_s=float(np.count_nonzero(defined) * dt),
+            frozen_from_s=frozen_from_s,
         )
 
     def evaluate_fault(self, state: BankState, sensor: str, fault: Any, *, horizon_s: float) -> FaultOutcome:
@@ -955,7 +989,23 @@ class IsolationMonitor:
             phases={c: (phase - lo) % strides[c] for c, phase in phases.items()},
         )
         self.last_explanations = explanations
-        return decide(explanations, self.decision_ratio)
+        self.last_frozen = {}
+        if self.frozen_alpha is not None:
+            stop = min(len(window["t"]), decision + 1)
+            for sensor in candidates:
+                if sensor in window and earliest < stop:
+                    self.last_frozen[sensor] = frozen_run(
+                        np.asarray(window[sensor], dtype=float), earliest, stop, alpha=self.frozen_alpha
+                    )
+        frozen = [sensor for sensor, run in self.last_frozen.items() if run.evident]
+        if len(frozen) == 1:
+            return frozen[0], (frozen[0],)
+        if frozen:
+            explanations = [item for item in explanations if item.sensor in frozen]
+        least = 0.0
+        if self.hypothesis_significance is not None:
+            least = significant_glr(self.hypothesis_significance, len(explanations))
+        return decide(explanations, self.decision_ratio, least)
 
     # -- the file ------------------------------------------------------------------------------------
     def to_dict(self) -> dict[str, Any]:
