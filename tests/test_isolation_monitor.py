@@ -284,8 +284,7 @@ def test_command_line_fits_and_runs_on_files(monitor, flights, tmp_path) -> None
         app,
         [
             "isolate-fit",
-            str(paths[("training", 0)]),
-            str(paths[("training", 1)]),
+            str(tmp_path / "training-*.parquet"),  # a quoted glob, expanded like --calibrate's
             "--calibrate",
             str(tmp_path / "calibration-*.parquet"),
             "-o",

@@ -20,11 +20,11 @@ from aerofdi.cli._common import (
 
 
 def isolate_fit_command(
-    train: list[Path] = typer.Argument(
+    training: list[str] = typer.Argument(
         ...,
         help="Healthy training flights (*.parquet or *.csv with t p q r phi theta psi vt_kt alpha beta ax "
         "ay az, and a GNSS receiver's gnss_vn gnss_ve gnss_vd gnss_t if they carry one): whiteners and "
-        "noise levels. Broadband manoeuvres are best.",
+        "noise levels; quoted globs allowed. Broadband manoeuvres are best.",
     ),
     calibrate: list[str] = typer.Option(
         [],
@@ -63,6 +63,7 @@ def isolate_fit_command(
 
     console = make_console(stderr=True)
     try:
+        train = flight_paths(training, "training flights")
         calibration_paths = flight_paths(calibrate, "calibrate")
         calm_paths = flight_paths(calm, "calm")
         training_set = {path.resolve() for path in train}
