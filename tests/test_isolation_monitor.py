@@ -413,3 +413,27 @@ def test_a_clipped_air_angle_is_named_by_its_frozen_reading(monitor, flights) ->
     assert drift.decision == "q"
     assert drift.frozen_from_s is None
     assert not any(r.evident for r in monitor.last_frozen.values())
+
+
+def test_training_and_calibration_flights_of_different_sensor_noise_are_reported() -> None:
+    """Whiteners fitted on noisy training flights do not whiten noise-free calibration flights: the
+    thresholds come out 100-1000 times too high and the monitor goes blind, so the fit says so."""
+    from aerofdi.monitoring.isolation_monitor import _warn_noise_mismatch
+
+    t = np.arange(3000) * 0.01
+    smooth = np.sin(2 * np.pi * 0.2 * t)
+
+    def record(alpha_noise: float, seed: int) -> dict:
+        local = np.random.default_rng(seed)
+        return {
+            "alpha": smooth + alpha_noise * local.standard_normal(t.size),
+            "q": smooth + 0.05 * local.standard_normal(t.size),
+        }
+
+    noisy = [record(0.05, k) for k in range(2)]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        _warn_noise_mismatch(["alpha", "q"], noisy, [record(0.06, 10 + k) for k in range(3)])  # alike
+    with pytest.warns(CalibrationWarning, match=r"alpha 0\.0\d+ / 0\.00\d+") as caught:
+        _warn_noise_mismatch(["alpha", "q"], noisy, [record(0.001, 20 + k) for k in range(3)])
+    assert "q " not in str(caught[0].message)

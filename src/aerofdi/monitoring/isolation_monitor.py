@@ -161,6 +161,40 @@ def _noise_scale(values: np.ndarray) -> float:
     return float(1.4826 * deviation / math.sqrt(6.0))
 
 
+#: Training and calibration flights whose sensor noise differs by more than this factor are reported.
+NOISE_MISMATCH_FACTOR = 3.0
+
+
+def _warn_noise_mismatch(sensors: Sequence[str], training: Sequence[Any], calibration: Sequence[Any]) -> None:
+    """Warn when a sensor's white-noise level differs between the training and the calibration flights.
+
+    The whiteners are fitted on the training flights; on calibration flights with other noise they do not
+    whiten, the healthy statistics grow and so do the thresholds, and the monitor goes blind to the faults
+    those residuals see — silently, unless said here (e.g. training flights with noise on every sensor and
+    calibration flights with noise on p, q, r, beta only: force-equation thresholds 100-1000 times too high).
+    """
+    differing = []
+    for name in sensors:
+        levels = []
+        for records in (training, calibration):
+            columns = [np.asarray(record[name], dtype=float) for record in records]
+            if name == "psi":
+                columns = [np.unwrap(c, period=360.0) for c in columns]
+            levels.append(float(np.median([_noise_scale(c) for c in columns])))
+        low, high = sorted(levels)
+        if high > 0 and (low <= 0 or high / low > NOISE_MISMATCH_FACTOR):
+            differing.append(f"{name} {levels[0]:.3g} / {levels[1]:.3g}")
+    if differing:
+        warnings.warn(
+            "calibration_records: the sensors' white noise differs from the training flights' by more than "
+            f"{NOISE_MISMATCH_FACTOR:g}x (training / calibration std: {'; '.join(differing)}): the "
+            "whiteners do not fit the calibration flights, their thresholds come out high and the monitor "
+            "is blind to what those residuals see. Train and calibrate on flights of the same sensors.",
+            CalibrationWarning,
+            stacklevel=3,
+        )
+
+
 class IsolationMonitor:
     """Bank, detector, thresholds and learned fault patterns, fitted on flight records (module notes).
 
@@ -744,6 +778,7 @@ class IsolationMonitor:
                     "give longer calibration flights"
                 )
         self.calibrate(statistics, far_per_hour=far)
+        _warn_noise_mismatch(self.sensors, training, calibration)
         scales = self.estimate_scales(training) if reference_scales is None else dict(reference_scales)
         if self.isolation == "patterns":
             states = []
