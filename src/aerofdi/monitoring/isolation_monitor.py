@@ -211,7 +211,12 @@ class IsolationMonitor:
     skip_s : float
         Start-up seconds of every record that neither train nor are monitored.
     hold_s, level : float
-        Decision hold time and join level (:func:`aerofdi.isolate`).
+        Decision hold time and join level (:func:`aerofdi.isolate`). The decision comes ``hold_s`` after
+        the first alarm (the alarm itself does not wait): 4 s (2 s before), measured on the full detection
+        benchmark and held-out flights (``docs/isolation.md``): the attitude's gravity and GNSS evidence
+        that tells an attitude fault from its rate gyro's builds up over those seconds, and in turbulence
+        gyro drifts are named in every run instead of 93-98 %, wrong names 1.0-1.2 -> 0.4-0.8 %. A monitor
+        file keeps the hold it was fitted with.
     threshold_method : {"gumbel", "quantile", "margin"}
         :func:`aerofdi.monitoring.thresholds.calibrate_threshold` method.
     reference_bias, reference_drift : float
@@ -263,7 +268,7 @@ class IsolationMonitor:
         windows_s: Sequence[float] = DEFAULT_WINDOWS_S,
         mean_window_s: float = 30.0,
         skip_s: float = 25.0,
-        hold_s: float = 2.0,
+        hold_s: float = 4.0,
         level: float = 1.0,
         threshold_method: str = "gumbel",
         reference_bias: float = 10.0,
