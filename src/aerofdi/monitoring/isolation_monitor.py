@@ -161,6 +161,17 @@ def _noise_scale(values: np.ndarray) -> float:
     return float(1.4826 * deviation / math.sqrt(6.0))
 
 
+def _column(record: Any, name: str) -> np.ndarray:
+    """A sensor's column as floats (heading unwrapped: its noise, not its 360-deg wraps)."""
+    values = np.asarray(record[name], dtype=float)
+    return np.unwrap(values, period=360.0) if name == "psi" else values
+
+
+def _median_noise(records: Sequence[Any], name: str) -> float:
+    """A sensor's white-noise std: the median over the records of :func:`_noise_scale` (0: none seen)."""
+    return float(np.median([_noise_scale(_column(record, name)) for record in records]))
+
+
 #: Training and calibration flights whose sensor noise differs by more than this factor are reported.
 NOISE_MISMATCH_FACTOR = 3.0
 
@@ -175,12 +186,7 @@ def _warn_noise_mismatch(sensors: Sequence[str], training: Sequence[Any], calibr
     """
     differing = []
     for name in sensors:
-        levels = []
-        for records in (training, calibration):
-            columns = [np.asarray(record[name], dtype=float) for record in records]
-            if name == "psi":
-                columns = [np.unwrap(c, period=360.0) for c in columns]
-            levels.append(float(np.median([_noise_scale(c) for c in columns])))
+        levels = [_median_noise(records, name) for records in (training, calibration)]
         low, high = sorted(levels)
         if high > 0 and (low <= 0 or high / low > NOISE_MISMATCH_FACTOR):
             differing.append(f"{name} {levels[0]:.3g} / {levels[1]:.3g}")
@@ -601,12 +607,9 @@ class IsolationMonitor:
         """
         scales = {}
         for name in self.sensors:
-            columns = [np.asarray(record[name], dtype=float) for record in records]
-            if name == "psi":
-                columns = [np.unwrap(c, period=360.0) for c in columns]
-            estimate = float(np.median([_noise_scale(c) for c in columns]))
+            estimate = _median_noise(records, name)
             if not estimate > 0:
-                estimate = 0.01 * float(np.nanstd(np.concatenate(columns)))
+                estimate = 0.01 * float(np.nanstd(np.concatenate([_column(r, name) for r in records])))
             if not estimate > 0:
                 raise NotExcitedError(
                     f"records: column {name} is constant; its reference faults need a size "
