@@ -308,11 +308,12 @@ def resample_model(model: Any, factor: int) -> Any:
     if factor == 1:
         return model
     A = np.asarray(model.A)
-    power, total = np.eye(A.shape[0]), np.zeros_like(A)
-    for _ in range(factor):
-        total = total + power
-        power = power @ A
-    return replace(model, A=power, B=total @ np.asarray(model.B), dt=float(model.dt) * factor)
+    return replace(
+        model,
+        A=np.linalg.matrix_power(A, factor),
+        B=_held_sum(model, factor) @ np.asarray(model.B),
+        dt=float(model.dt) * factor,
+    )
 
 
 def _held_sum(model: Any, factor: int) -> np.ndarray:
