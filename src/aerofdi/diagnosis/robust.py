@@ -575,9 +575,10 @@ class RobustDiagnoser:
         y = record_signals(record, outputs, "model outputs")
         sigma_y = noise_level(y) if settings.noise_spread else np.zeros(len(outputs))
         notes: list[str] = []
-        deviations, knowns, trims_u = [], [], []
+        deviations, knowns, trims_u, trims_y = [], [], [], []
         for member in self.members:
             y0 = _trim_outputs(member.model, outputs, y, dt)
+            trims_y.append(y0)
             u0 = _trim(member.model, inputs, "u0")
             trims_u.append(np.zeros(len(inputs)) if u0 is None else u0)
             deviation, known = y - y0, None
@@ -628,11 +629,12 @@ class RobustDiagnoser:
             raise InsufficientDataError(
                 f"record: {y.shape[0]} samples are too few for r={r} at decimation {factor}"
             )
-        speed = None
+        speed = velocity = columns = None
         if all(name in outputs for name in VELOCITY_OUTPUTS):
             columns = [outputs.index(name) for name in VELOCITY_OUTPUTS]
-            # the measured airspeed, low-passed like the rest (before the trajectory correction)
-            speed = np.sqrt(np.sum(_filter(y[:, columns], settings, dt)[0][::factor] ** 2, axis=1))
+            # the measured u v w and airspeed, low-passed like the rest (before the trajectory correction)
+            velocity = _filter(y[:, columns], settings, dt)[0][::factor]
+            speed = np.sqrt(np.sum(velocity**2, axis=1))
         if self.trim_speeds is None:
             weights = np.ones((c_low.shape[0], 1))
         else:
@@ -666,11 +668,8 @@ class RobustDiagnoser:
         low_healthy = healthy_mask[::factor] if healthy_mask is not None else None
         offtrim = None
         if settings.offtrim > 0.0:
-            if speed is not None:
-                columns = [outputs.index(name) for name in VELOCITY_OUTPUTS]
-                velocity = _filter(y[:, columns], settings, dt)[0][::factor]
-                trims = np.vstack([_trim_outputs(m.model, outputs, y, dt)[columns] for m in self.members])
-                offtrim = (velocity, trims)
+            if velocity is not None:
+                offtrim = (velocity, np.vstack([y0[columns] for y0 in trims_y]))
             else:
                 notes.append("off-trim model-error term off: no outputs " + " ".join(VELOCITY_OUTPUTS))
         levels_of: dict[str, np.ndarray] = {}
