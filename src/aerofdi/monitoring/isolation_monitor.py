@@ -244,8 +244,9 @@ class IsolationMonitor:
         The named hypothesis must explain more than a fault-free record would for one of the candidates
         with this probability (:func:`aerofdi.monitoring.hypotheses.significant_glr`: 1e-3 over 8
         candidates needs :math:`G \\ge 22.9`); below it the decision is undetermined. ``None``: any
-        energy. On the benchmark's calm flights the marginal detections of small air-angle faults were
-        named wrongly this way (top energy 6-17), while no right name had less than 40.
+        energy. It changes no decision of the full detection benchmark; with 30 calibration and 12
+        held-out flights per setting, marginal detections of air-angle scale faults were named wrongly
+        at an explained energy of 6-17, while no right name had less than 40 (``docs/isolation.md``).
     frozen_alpha : float or None
         A candidate sensor whose reading stops carrying its noise between the earliest onset considered
         and the decision (a run of vanishing second differences: stuck, saturated, dead-zoned or
