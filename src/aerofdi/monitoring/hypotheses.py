@@ -12,7 +12,8 @@ Section 7.2.4, the GLR for the isolation of one change among several):
 
 * **hypothesis** ``j``: sensor ``j`` reads ``x_j + f(t)`` from an onset :math:`t_0` on, with
   :math:`f = s\\,\\delta(t - t_0) + a\\,1 + b\\,(t - t_0) + c\\,(\\bar x_j(t) - \\bar x_j(t_0))` — a spike, a
-  bias, a drift and a scale/stuck part on the reading's motion :math:`\\bar x_j` (its 0.5-s trailing mean:
+  bias, a drift and a scale/stuck part on the reading's motion :math:`\\bar x_j` (its centred 0.5-s mean
+  over the readings up to the decision:
   ``c = -1`` is a reading stuck at :math:`x_j(t_0)`, ``c = 0.2`` a gain of 1.2 about it; a jam at 0 is a
   bias and ``c = -1``), magnitudes unknown. Every sensor has the same family, so a gyro hypothesis can
   explain in its rate residual whatever the attitude hypothesis does there (an attitude step is a spike
@@ -81,26 +82,37 @@ class Explanation:
     magnitudes: dict[str, float] = field(default_factory=dict)
 
 
-def _smooth(x: np.ndarray, width: int) -> np.ndarray:
-    """Trailing mean of the last ``width`` finite readings (NaN rows stay NaN)."""
+def _centred_motion(x: np.ndarray, half: int, stop: int) -> np.ndarray:
+    """Zero-phase mean of the finite readings ``x[k - m .. k + m]``, ``m = min(half, readings to stop)``.
+
+    Only readings up to row ``stop`` are used: the window narrows symmetrically near either end (the
+    raw reading at ``stop`` itself), and rows after ``stop`` hold the value at ``stop``. NaN rows stay
+    NaN.
+    """
     out = np.full(x.shape[0], np.nan)
-    rows = np.flatnonzero(np.isfinite(x))
+    rows = np.flatnonzero(np.isfinite(x[: stop + 1]))
     if rows.size == 0:
         return out
     values = x[rows]
     sums = np.concatenate(([0.0], np.cumsum(values)))
     k = np.arange(values.size)
-    low = np.maximum(k - width + 1, 0)
-    out[rows] = (sums[k + 1] - sums[low]) / (k + 1 - low)
+    m = np.minimum(np.minimum(half, values.size - 1 - k), k)
+    out[rows] = (sums[k + m + 1] - sums[k - m]) / (2 * m + 1)
+    later = np.flatnonzero(np.isfinite(x[stop + 1 :])) + stop + 1
+    out[later] = out[rows[-1]]
     return out
 
 
-def _probe(shape: str, t: np.ndarray, x: np.ndarray, start: int, size: float) -> np.ndarray:
+def _probe(shape: str, t: np.ndarray, x: np.ndarray, start: int, size: float, stop: int) -> np.ndarray:
     """The probe added to reading ``x`` from row ``start`` on (NaN rows, e.g. between GNSS fixes, stay).
 
-    The ``"signal"`` probe follows the reading's *motion*, a trailing mean over ~0.5 s of readings: the raw
-    reading's noise is part of every residual it enters, and a probe carrying it would "explain" that
-    noise (a stuck or scaled reading changes the motion it reports; its noise only disappears or scales).
+    The ``"signal"`` probe follows the reading's *motion*: the raw reading's noise is part of every
+    residual it enters, and a probe carrying it would "explain" that noise (a stuck or scaled reading
+    changes the motion it reports; its noise only disappears or scales). The motion is a centred mean
+    over ~0.5 s of readings up to the decision row ``stop`` (:func:`_centred_motion`). A trailing mean
+    would lag the motion by a quarter second: at 1 Hz that is a quarter period, so an air angle's own
+    scale probe came out in quadrature with its scale fault, while its accelerometer's (which follows the
+    angle through lift) happened to line up with it and was named instead.
     """
     out = np.zeros_like(x)
     if shape == "impulse":
@@ -116,7 +128,7 @@ def _probe(shape: str, t: np.ndarray, x: np.ndarray, start: int, size: float) ->
         if finite.size > 1:
             spacing = max(1, int(np.median(np.diff(finite))))
             step = float(np.median(np.diff(t))) * spacing
-            motion = _smooth(x, max(1, round(_SMOOTH_S / step)))
+            motion = _centred_motion(x, max(0, round(_SMOOTH_S / step / 2)), stop)
             ahead = np.flatnonzero(np.isfinite(motion[start:]))
             if ahead.size:
                 out[start:] = _SIGNAL_PROBE * (motion[start:] - motion[start + ahead[0]])
@@ -207,7 +219,8 @@ def explain(
             begin = start - bank.latency - 2
             changes: dict[int, list[np.ndarray]] = {c: [] for c in reached}
             for shape in HYPOTHESIS_SHAPES:
-                probe = _probe(shape, t, reading, start, scale)  # the ramp: one noise std per second
+                # the ramp: one noise std per second
+                probe = _probe(shape, t, reading, start, scale, decision)
                 probed = _with_probe(bank, window, signals, sensor, reading + probe, dt)
                 cache: dict = {}
                 for c in reached:
