@@ -10,7 +10,7 @@ from typing import Any
 
 import numpy as np
 
-from aerofdi.data.conventions import GNSS, GNSS_TIME, MEASURED
+from aerofdi.data.conventions import GNSS, GNSS_TIME, MEASURED, REDUNDANT_GYROS, REDUNDANT_OF
 
 __all__ = [
     "EXCITATIONS",
@@ -247,29 +247,38 @@ class NoiseModel:
     (SNR 50, std kind, on that flight), the same on every flight: a sensor's noise does not grow with
     the manoeuvre. The heading gets the roll angle's level (one attitude source): its spread over a
     flight measures how far the aircraft turned, not what the sensor resolves (a 360-deg turn would give
-    it 2 deg of noise).
+    it 2 deg of noise). With ``redundant_gyros`` every flight also carries a second rate-gyro triad
+    (``p_2 q_2 r_2``): the same clean body rates, the primary's noise level, independent draws.
     """
 
     std: dict[str, float]
     snr: float
     signals: tuple[str, ...] = MEASURED
     gnss: Any = None
+    redundant_gyros: bool = False
 
     @classmethod
     def from_reference(
-        cls, clean: dict[str, np.ndarray], snr: float, signals: Sequence[str] = MEASURED, gnss: Any = None
+        cls,
+        clean: dict[str, np.ndarray],
+        snr: float,
+        signals: Sequence[str] = MEASURED,
+        gnss: Any = None,
+        redundant_gyros: bool = False,
     ) -> NoiseModel:
         std = {name: float(np.std(clean[name])) / snr for name in MEASURED}
         std["psi"] = std["phi"]
         for name in MEASURED:
             if name not in signals:
                 std[name] = 0.0
-        return cls(std, float(snr), tuple(signals), gnss)
+        if redundant_gyros:
+            std.update({name: std[primary] for name, primary in REDUNDANT_OF.items()})
+        return cls(std, float(snr), tuple(signals), gnss, bool(redundant_gyros))
 
     def measure(self, clean: dict[str, np.ndarray], seed: Sequence[int]) -> dict[str, np.ndarray]:
         """Noisy measurements of every sensor (one generator per flight and run, fixed sensor order);
-        the GNSS readings with the receiver's own errors (:class:`aerofdi.sim.Gnss`), from a generator
-        of their own."""
+        the GNSS readings with the receiver's own errors (:class:`aerofdi.sim.Gnss`) and the redundant
+        gyros, each from a generator of their own."""
         rng = _rng(*seed)
         out = {"t": clean["t"]}
         size = clean["t"].shape[0]
@@ -278,6 +287,10 @@ class NoiseModel:
             out[name] = clean[name] + self.std[name] * draws[row]
         if self.gnss is not None and GNSS_TIME in clean:
             out.update(self.gnss.readings(clean, _rng(*seed, 1)))
+        if self.redundant_gyros:
+            draws = _rng(*seed, 2).standard_normal((len(REDUNDANT_GYROS), size))
+            for row, name in enumerate(REDUNDANT_GYROS):
+                out[name] = clean[REDUNDANT_OF[name]] + self.std[name] * draws[row]
         return out
 
     def to_dict(self) -> dict[str, Any]:
@@ -289,6 +302,7 @@ class NoiseModel:
             "signals": list(self.signals),
             "std": {name: float(f"{value:.4g}") for name, value in self.std.items()},
             "gnss": None if self.gnss is None else self.gnss.to_dict(),
+            "redundant_gyros": list(REDUNDANT_GYROS) if self.redundant_gyros else [],
         }
 
 

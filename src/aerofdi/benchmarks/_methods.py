@@ -278,6 +278,9 @@ class AerofdiMethod:
         horizon: int,
     ) -> Outcome:
         """One fault run (:meth:`IsolationMonitor.evaluate_fault`; ``thresholds`` are the selected
-        monitor's own, set by :meth:`calibrate`)."""
+        monitor's own, set by :meth:`calibrate`). A fault on a sensor the monitor does not read is
+        invisible to it: not detected (its healthy flight's own alarms count as false alarms)."""
+        if case.sensor not in self.monitor.sensors:
+            return Outcome(None, None)
         outcome = self.monitor.evaluate_fault(state, case.sensor, case.fault(onset_s), horizon_s=horizon * dt)
         return Outcome(outcome.delay_s, outcome.decision)

@@ -199,14 +199,22 @@ def markdown(result: dict[str, Any]) -> str:
     signals = scenario["noise"].get("signals", [])
     noisy = "every sensor" if len(signals) >= 16 else ", ".join(signals) + " only"
     receiver = scenario["noise"].get("gnss")
-    gnss = (
-        ""
-        if receiver is None
-        else f" Every flight carries a GNSS receiver ({receiver['rate_hz']:g} Hz, "
-        f"{receiver['latency_s']:g} s latency, {receiver['velocity_std_mps']:g} m/s horizontal and "
-        f"{receiver['vertical_velocity_std_mps']:g} m/s vertical velocity noise); `aerofdi` uses it, "
-        "`aerofdi-no-gnss` does not."
-    )
+    gnss = ""
+    if receiver is not None:
+        carried = (
+            f"a GNSS receiver ({receiver['rate_hz']:g} Hz, {receiver['latency_s']:g} s latency, "
+            f"{receiver['velocity_std_mps']:g} m/s horizontal and {receiver['vertical_velocity_std_mps']:g} "
+            "m/s vertical velocity noise)"
+        )
+        if scenario["noise"].get("redundant_gyros"):
+            gnss = (
+                f" Every flight carries {carried} and a second rate-gyro triad (`p_2 q_2 r_2`: the primary's "
+                "noise level, independent draws). `aerofdi` uses both, `aerofdi-no-gnss` the second triad "
+                "without the receiver, `aerofdi-single-gyros` the receiver without the second triad (its "
+                "tables leave out the faults of the triad it does not read)."
+            )
+        else:
+            gnss = f" Every flight carries {carried}; `aerofdi` uses it, `aerofdi-no-gnss` does not."
     lines = [
         "# Monte Carlo detection benchmark (issues 7 and 16)",
         "",

@@ -45,22 +45,27 @@ from aerofdi.benchmarks import _flights, _report
 from aerofdi.benchmarks._cases import FAULT_KINDS, SensorScale, fault_cases
 from aerofdi.benchmarks._methods import AerofdiMethod, Outcome, Paper1Method, block_maxima
 from aerofdi.benchmarks._outputs import write_result_files
-from aerofdi.data.conventions import MEASURED
+from aerofdi.data.conventions import MEASURED, REDUNDANT_GYROS, REDUNDANT_OF
 from aerofdi.data.jsonable import jsonable
 from aerofdi.errors import ConfigurationError, FlightFileError
-from aerofdi.monitoring.bank import DEFAULT_BANK, GNSS_BANK
+from aerofdi.monitoring.bank import DUAL_GYRO_BANK, GNSS_BANK, GNSS_DUAL_GYRO_BANK
 from aerofdi.sim.montecarlo import one_thread_per_process
 
 __all__ = ["DetectionBenchmarkSettings", "run_detection_benchmark"]
 
 Progress = Callable[[str], None]
-_FULL_SENSORS = ("p", "q", "r", "beta", "alpha", "phi", "theta")
+_FULL_SENSORS = ("p", "q", "r", "beta", "alpha", "phi", "theta", "p_2", "q_2", "r_2")
 _THRESHOLD_SCOPES = ("turbulence", "pooled", "per_setting")
 _PATTERN_ONSETS_S = (150.0, 250.0, 350.0)
 _QUICK_SENSORS = ("p", "q", "r")
-#: aerofdi's monitors in the benchmark: the bank with the GNSS receiver (the default where a receiver
-#: is flown, ``methods.aerofdi``) and without it (``methods["aerofdi-no-gnss"]``).
-AEROFDI_VARIANTS = {"aerofdi": GNSS_BANK, "aerofdi-no-gnss": DEFAULT_BANK}
+#: aerofdi's monitors in the benchmark. Every flight carries a GNSS receiver and a second rate-gyro triad;
+#: ``methods.aerofdi`` (the default configuration) reads both, ``methods["aerofdi-no-gnss"]`` all but the
+#: receiver and ``methods["aerofdi-single-gyros"]`` all but the second triad, so each gain is visible.
+AEROFDI_VARIANTS = {
+    "aerofdi": GNSS_DUAL_GYRO_BANK,
+    "aerofdi-no-gnss": DUAL_GYRO_BANK,
+    "aerofdi-single-gyros": GNSS_BANK,
+}
 
 
 @dataclass(frozen=True)
@@ -76,7 +81,7 @@ class DetectionBenchmarkSettings:
     runs : int
         Runs per fault case (the first ``runs`` held-out flights, each with its own noise and onset).
     sensors : tuple of str
-        Faulted sensors.
+        Faulted sensors (measured signals, or the redundant gyros ``p_2 q_2 r_2`` every flight carries).
     kinds : tuple of str
         Fault kinds.
     full_magnitudes : bool
@@ -163,7 +168,13 @@ class DetectionBenchmarkSettings:
                 f"aerofdi_thresholds: expected one of {', '.join(_THRESHOLD_SCOPES)}, "
                 f"got {self.aerofdi_thresholds!r}"
             )
-        object.__setattr__(self, "sensors", tuple(self.sensors))
+        sensors = (self.sensors,) if isinstance(self.sensors, str) else tuple(self.sensors)
+        unknown = [s for s in sensors if s not in (*MEASURED, *REDUNDANT_GYROS)]
+        if not sensors or unknown:
+            raise ConfigurationError(
+                f"sensors: expected some of {(*MEASURED, *REDUNDANT_GYROS)}, got {self.sensors!r}"
+            )
+        object.__setattr__(self, "sensors", sensors)
         levels = tuple(self.turbulences)
         if not levels or any(level not in _flights.TURBULENCES for level in levels):
             raise ConfigurationError(
@@ -291,7 +302,8 @@ def _all_scales(reference: dict[str, np.ndarray], noise: Any, method: AerofdiMet
         if name in gnss:
             out[name] = gnss[name] if gnss[name] > 0 else 0.01
         else:
-            out[name] = noise.std[name] if noise.std[name] > 0 else 0.01 * float(np.std(reference[name]))
+            clean = reference[REDUNDANT_OF.get(name, name)]
+            out[name] = noise.std[name] if noise.std[name] > 0 else 0.01 * float(np.std(clean))
     return out
 
 
@@ -506,13 +518,16 @@ def run_detection_benchmark(
         mark = time.perf_counter()
         reference_clean = _flights.load_clean(folder, reference)
         noise = _flights.NoiseModel.from_reference(
-            reference_clean, settings.snr, settings.noise_signals, gnss=_flights.receiver()
+            reference_clean,
+            settings.snr,
+            settings.noise_signals,
+            gnss=_flights.receiver(),
+            redundant_gyros=True,
         )
+        clean_of = {name: reference_clean[REDUNDANT_OF.get(name, name)] for name in settings.sensors}
         scales = {
-            name: SensorScale(
-                float(np.std(reference_clean[name])), float(np.mean(reference_clean[name])), noise.std[name]
-            )
-            for name in settings.sensors
+            name: SensorScale(float(np.std(clean)), float(np.mean(clean)), noise.std[name])
+            for name, clean in clean_of.items()
         }
         cases = fault_cases(settings.sensors, scales, settings.kinds, full=settings.full_magnitudes)
         seed_of = lambda spec: (settings.seed, 99, spec.seed)  # noqa: E731
@@ -623,6 +638,8 @@ def run_detection_benchmark(
             )
             runs = [e for e in entries if e["run"] < settings.runs]
             for case_index, case in enumerate(cases):
+                if method in variants and case.sensor not in method.monitor.sensors:
+                    continue  # a sensor this configuration does not have (a second gyro triad)
                 values = [Outcome(*e["outcomes"][method.name][case_index]) for e in runs]
                 if method in variants:
                     named = [o.sensor for o in values if o.delay_s is not None and o.sensor != case.sensor]

@@ -32,6 +32,10 @@ these columns hold a value only in the row where a fix is *delivered* and are Na
 (JSBSim ``velocities/v-north-fps`` ...), whatever the wind;
 ``gnss_lat gnss_lon``  geodetic latitude and longitude, deg; ``gnss_alt``  altitude above sea level, ft;
 ``gnss_t``  the time of the fix (s, on the record's clock ``t``): the row's ``t`` minus the latency.
+
+Redundant rate-gyro columns (:data:`REDUNDANT_GYROS`, opt-in: a second rate-gyro triad, as an
+autopilot's second IMU or an airliner's second inertial reference unit carries): ``p_2 q_2 r_2`` read the
+same body rates as ``p q r`` (deg/s) with their own noise and faults.
 """
 
 from __future__ import annotations
@@ -44,6 +48,8 @@ __all__ = [
     "GNSS_VELOCITY",
     "LINKS",
     "MEASURED",
+    "REDUNDANT_GYROS",
+    "REDUNDANT_OF",
     "column_units",
 ]
 
@@ -70,6 +76,9 @@ GNSS_VELOCITY = ("gnss_vn", "gnss_ve", "gnss_vd")
 GNSS = (*GNSS_VELOCITY, "gnss_lat", "gnss_lon", "gnss_alt")
 #: The fix time of each delivered GNSS reading (s, on the record's clock).
 GNSS_TIME = "gnss_t"
+#: The second rate-gyro triad (opt-in columns) and the primary gyro each one duplicates.
+REDUNDANT_GYROS = ("p_2", "q_2", "r_2")
+REDUNDANT_OF = {"p_2": "p", "q_2": "q", "r_2": "r"}
 DEFLECTIONS = ("da", "de", "dr")
 COMMANDS = ("da_cmd", "de_cmd", "dr_cmd", "thr_cmd")
 LINKS = ("da_link", "de_link", "dr_link")
@@ -79,6 +88,9 @@ _UNITS = {
     "p": "deg/s",
     "q": "deg/s",
     "r": "deg/s",
+    "p_2": "deg/s",
+    "q_2": "deg/s",
+    "r_2": "deg/s",
     "beta": "deg",
     "alpha": "deg",
     "u": "ft/s",

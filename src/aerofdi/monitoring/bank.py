@@ -29,6 +29,15 @@ The default bank (:data:`DEFAULT_BANK`) holds six residuals, all exact relations
 (:mod:`aerofdi.monitoring.navigation`, ``kind="gnss"``): Earth-relative, they keep that gravity check in
 turbulence.
 
+:data:`DUAL_GYRO_RESIDUALS` are for records with a second rate-gyro triad (``p_2 q_2 r_2``,
+:data:`aerofdi.data.conventions.REDUNDANT_GYROS`): ``p_dual`` = ``p - p_2`` and so on
+(``kind="redundant"``). Two gyros read the same body rate wherever they sit on a rigid airframe, so the
+difference is their two noises, white, and a drift of either is seen against the gyro noise alone instead
+of the differentiated roll angle's (``docs/isolation.md``, section 2). The pair does not say which of the
+two drifted; the kinematic and force-equation residuals, which read only the primary, do.
+:data:`GNSS_DUAL_GYRO_BANK` is :data:`GNSS_BANK` with them, :data:`DUAL_GYRO_BANK` the default bank with
+them.
+
 :data:`AIR_ANGLE_FIR` gives identified FIR residuals for ``beta`` and ``alpha`` (paper 1's kind of
 model); they are not in the default bank because their model error grows in large manoeuvres
 (``docs/isolation.md``).
@@ -73,6 +82,7 @@ import numpy as np
 from aerofdi._validate import as_float_array, as_int, as_mapping, as_positive_float
 from aerofdi.data._budget import array_bytes, check_memory
 from aerofdi.data.columns import column, time_base
+from aerofdi.data.conventions import REDUNDANT_OF
 from aerofdi.errors import (
     ConfigurationError,
     InputValueError,
@@ -92,8 +102,11 @@ from aerofdi.monitoring.navigation import GNSS_AXES, fit_gnss_parameters, gnss_e
 __all__ = [
     "AIR_ANGLE_FIR",
     "DEFAULT_BANK",
+    "DUAL_GYRO_BANK",
+    "DUAL_GYRO_RESIDUALS",
     "GNSS_AXES",
     "GNSS_BANK",
+    "GNSS_DUAL_GYRO_BANK",
     "LOWPASS_BANK",
     "UNDETERMINED",
     "VELOCITY_AXES",
@@ -123,7 +136,9 @@ def sources_of(name: str) -> tuple[str, ...]:
     return (name,)
 
 
-_KINDS = ("fir", "kinematic", "velocity", "gnss")
+_KINDS = ("fir", "kinematic", "velocity", "gnss", "redundant")
+#: The redundant gyro each primary gyro is compared with (``kind="redundant"``).
+_PARTNER = {primary: second for second, primary in REDUNDANT_OF.items()}
 #: Body-axis velocity kinematics (``kind="velocity"``): per axis, the sensors its force equation reads,
 #: with the body rates from the attitude kinematics (``p_kin`` ...).
 VELOCITY_AXES: dict[str, tuple[str, ...]] = {
@@ -159,7 +174,7 @@ class ResidualSpec:
         Record columns or derived pseudo-sensors (``p_kin q_kin r_kin psi_rate h_rate``).
     r, d : int
         Causal and noncausal lags (the residual at ``k`` needs samples up to ``k + d``).
-    kind : {"fir", "kinematic", "velocity"}
+    kind : {"fir", "kinematic", "velocity", "gnss", "redundant"}
         ``"fir"``: a noncausal FIR transmissibility identified by least squares (paper 1, eqs. 12-21).
         ``"kinematic"``: the transmissibility is known exactly — the identity from the gyro's kinematic
         pseudo-sensor (``p`` from ``p_kin``, :mod:`aerofdi.identification.kinematics`) — so nothing is
@@ -183,6 +198,9 @@ class ResidualSpec:
         axis), one value per GNSS epoch at the row of its delivery; it holds whatever the wind does.
         ``d`` must be 0; ``r`` bounds the rows from a fix's interval start to its delivery.
         Its name is ``"gnss_<axis>"``.
+        ``"redundant"``: a primary rate gyro against its redundant twin, :math:`e = y_o - y_i` with
+        ``output`` ``"p"``, ``"q"`` or ``"r"`` and ``inputs`` its twin (``("p_2",)`` ...), no filter,
+        ``d = 0``. Its name is ``"<output>_dual"``.
     cutoff_hz : float
         Cutoff of :math:`F` for ``kind="kinematic"`` and ``"velocity"``.
     integrator_s : float or "auto", optional
@@ -227,6 +245,19 @@ class ResidualSpec:
             object.__setattr__(self, "d", 0)
             object.__setattr__(self, "r", as_int("r", self.r, minimum=1))
             object.__setattr__(self, "cutoff_hz", as_positive_float("cutoff_hz", self.cutoff_hz))
+            return
+        if self.kind == "redundant":
+            if self.output not in _PARTNER or tuple(self.inputs) != (_PARTNER.get(self.output),):
+                raise ConfigurationError(
+                    "output, inputs: a redundant residual compares a primary gyro with its twin "
+                    f"({', '.join(f'{a} with ({b!r},)' for a, b in _PARTNER.items())}), got "
+                    f"{self.output!r} with {tuple(self.inputs)}"
+                )
+            if as_int("d", self.d, minimum=0) != 0:
+                raise ConfigurationError(f"d: a redundant residual has no look-ahead (d = 0), got {self.d}")
+            object.__setattr__(self, "inputs", tuple(self.inputs))
+            object.__setattr__(self, "d", 0)
+            object.__setattr__(self, "r", 0)
             return
         if self.kind == "velocity":
             if self.output not in VELOCITY_AXES:
@@ -303,9 +334,11 @@ class ResidualSpec:
     @property
     def name(self) -> str:
         """The residual's name: its pseudo-output (``"<axis>_dot"`` for a velocity residual,
-        ``"gnss_<axis>"`` for a GNSS one)."""
+        ``"gnss_<axis>"`` for a GNSS one, ``"<gyro>_dual"`` for a redundant pair)."""
         if self.kind == "velocity":
             return f"{self.output}_dot"
+        if self.kind == "redundant":
+            return f"{self.output}_dual"
         return f"gnss_{self.output}" if self.kind == "gnss" else self.output
 
     @property
@@ -351,6 +384,14 @@ GNSS_BANK: tuple[ResidualSpec, ...] = (
     *DEFAULT_BANK,
     *(ResidualSpec(axis, GNSS_AXES[axis], r=50, d=0, kind="gnss", integrator_s="auto") for axis in "xyz"),
 )
+#: A primary rate gyro against its redundant twin (records with ``p_2 q_2 r_2``): white gyro noise only.
+DUAL_GYRO_RESIDUALS: tuple[ResidualSpec, ...] = tuple(
+    ResidualSpec(a, (f"{a}_2",), d=0, kind="redundant", integrator_s="auto") for a in "pqr"
+)
+#: The default bank with the redundant-gyro pairs.
+DUAL_GYRO_BANK: tuple[ResidualSpec, ...] = (*DEFAULT_BANK, *DUAL_GYRO_RESIDUALS)
+#: The GNSS bank with the redundant-gyro pairs.
+GNSS_DUAL_GYRO_BANK: tuple[ResidualSpec, ...] = (*GNSS_BANK, *DUAL_GYRO_RESIDUALS)
 #: The bank of the first isolation monitor (issue 7): the force equations with the attitude's kinematic
 #: rates and 51-tap zero-phase low-pass filters (0.25 s of look-ahead).
 LOWPASS_BANK: tuple[ResidualSpec, ...] = (
@@ -821,7 +862,8 @@ class ResidualBank:
         """One residual from precomputed signals (:meth:`signals`), optionally on a row range.
 
         ``kind="fir"``: eq. (21) of paper 1 with the identified FIR; ``kind="kinematic"``:
-        :math:`F(q)(y_o - y_i)`. NaN in the first ``r`` and last ``d`` rows of the range. ``cache``: a dict
+        :math:`F(q)(y_o - y_i)`; ``kind="redundant"``: :math:`y_o - y_i`. NaN in the first ``r`` and
+        last ``d`` rows of the range. ``cache``: a dict
         shared by calls on the same ``signals`` (the three GNSS axes share their terms).
         """
         models = self._fitted()
@@ -835,6 +877,8 @@ class ResidualBank:
             columns = {name: np.asarray(signals[name], dtype=float)[part] for name in (*spec.inputs, "t")}
             return gnss_residual(spec.output, columns, float(self.dt), self.gnss_parameters, cache)  # type: ignore[arg-type]
         y = np.asarray(signals[spec.output], dtype=float)[part]
+        if spec.kind == "redundant":
+            return y - np.asarray(signals[spec.inputs[0]], dtype=float)[part]
         if spec.kind == "kinematic":
             taps = spec.prefilter(float(self.dt))  # type: ignore[arg-type]
             difference = y - np.asarray(signals[spec.inputs[0]], dtype=float)[part]

@@ -36,7 +36,16 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from aerofdi.data.conventions import COMMANDS, GNSS, GNSS_TIME, LINKS, MEASURED, column_units
+from aerofdi.data.conventions import (
+    COMMANDS,
+    GNSS,
+    GNSS_TIME,
+    LINKS,
+    MEASURED,
+    REDUNDANT_GYROS,
+    REDUNDANT_OF,
+    column_units,
+)
 from aerofdi.errors import ConfigurationError, InputValueError, SimulationError
 from aerofdi.faults import Fault, apply_faults, noise
 from aerofdi.sim import _jsbsim
@@ -62,7 +71,7 @@ FORMAT_VERSION = 1
 _STREAM_EXCITATION, _STREAM_PREMANOEUVRE, _STREAM_TURBULENCE, _STREAM_JSBSIM = 1, 2, 3, 4
 _STREAM_NOISE, _STREAM_SENSOR_FAULT, _STREAM_LINK_FAULT, _STREAM_GNSS = 5, 6, 7, 8
 _ENGINE_SENSORS = ("rpm", "n1")
-_NOISE_ORDER = MEASURED + LINKS + _ENGINE_SENSORS
+_NOISE_ORDER = MEASURED + LINKS + _ENGINE_SENSORS + REDUNDANT_GYROS  # appended: older streams unchanged
 MP_CONTEXTS = ("spawn", "forkserver", "fork")  # how simulate_many may start its workers
 #: Peak memory of an in-memory flight per record row (plan, log, record; measured ~670 B), with margin.
 IN_MEMORY_BYTES_PER_ROW = 800
@@ -488,14 +497,30 @@ def _reading(
     seed: int,
     fault_stream: int,
 ) -> np.ndarray:
-    """A sensor's output: faults applied to (true + intrinsic noise); may return ``true`` itself."""
+    """A sensor's output: faults applied to (true + intrinsic noise); may return ``true`` itself.
+
+    A redundant gyro (``p_2`` ...) gets noise when its primary does, from a stream of its own.
+    """
     value = true
-    if noise_settings.active and signal in noise_settings.signals:
+    if noise_settings.active and REDUNDANT_OF.get(signal, signal) in noise_settings.signals:
         rng = _rng(seed, _STREAM_NOISE, _NOISE_ORDER.index(signal))
         value = noise(t, true, rng=rng, snr=noise_settings.snr, snr_kind=noise_settings.kind)
     if faults:
         value = apply_faults(t, value, faults, rng=_rng(seed, fault_stream, _NOISE_ORDER.index(signal)))
     return value
+
+
+def _redundant_reading(
+    t: np.ndarray,
+    true: np.ndarray,
+    name: str,
+    sensor_faults: Sequence[SensorFault],
+    noise_settings: Noise,
+    seed: int,
+) -> np.ndarray:
+    """A redundant gyro's output: the primary's true rate, its own noise and its own faults."""
+    faults = [item.fault.resolved(float(true[0])) for item in sensor_faults if item.signal == name]
+    return _reading(t, true, faults, noise_settings, name, seed, _STREAM_SENSOR_FAULT)
 
 
 def _linkage_sensor_faults(faults: Iterable[ActuatorFault], channel: str, trim_value: float) -> list[Fault]:
@@ -539,6 +564,7 @@ def _metadata(plan: FlightPlan, aircraft: Aircraft, columns: Sequence[str]) -> d
         "noise": scenario.noise.to_dict(),
         "turbulence": {**scenario.turbulence.to_dict(), "seed": plan.turbulence_seed},
         "gnss": None if scenario.gnss is None else scenario.gnss.to_dict(),
+        "redundant_gyros": list(REDUNDANT_GYROS) if scenario.redundant_gyros else [],
         "jsbsim_seed": plan.jsbsim_seed,
         "faults": scenario.faults,
         "surfaces": surfaces,
@@ -584,6 +610,10 @@ def make_record(plan: FlightPlan, clean: Mapping[str, np.ndarray], aircraft: Air
             if item.signal == name
         ]
         data[name] = _reading(t, clean[name], faults, scenario.noise, name, seed, _STREAM_SENSOR_FAULT)
+    for name in REDUNDANT_GYROS if scenario.redundant_gyros else ():
+        data[name] = _redundant_reading(
+            t, clean[REDUNDANT_OF[name]], name, scenario.sensor_faults, scenario.noise, seed
+        )
     if sensor:
         faults = _linkage_sensor_faults(scenario.actuator_faults, "engine", float(clean[sensor][0]))
         data[sensor] = _reading(t, clean[sensor], faults, scenario.noise, sensor, seed, _STREAM_SENSOR_FAULT)
@@ -604,6 +634,8 @@ def make_record(plan: FlightPlan, clean: Mapping[str, np.ndarray], aircraft: Air
             data[link] = output.linkage_measured
     for name in measured_names:
         data[f"{name}_true"] = clean[name]
+    for name in REDUNDANT_GYROS if scenario.redundant_gyros else ():
+        data[f"{name}_true"] = clean[REDUNDANT_OF[name]]
     for name in GNSS if gnss_true else ():
         data[f"{name}_true"] = gnss_true[name]
     for surface, link in zip(SURFACES, LINKS, strict=True):
@@ -677,6 +709,17 @@ def apply_sensor_faults(
         true = record[f"{name}_true"].to_numpy(float)
         faults = [item.fault.resolved(float(true[0])) for item in sensor_faults if item.signal == name]
         out[name] = _reading(t, true, faults, noise_settings, name, seed, _STREAM_SENSOR_FAULT)
+    redundant = [name for name in REDUNDANT_GYROS if f"{name}_true" in record.columns]
+    unread = sorted(
+        {item.signal for item in sensor_faults if item.signal in REDUNDANT_GYROS} - set(redundant)
+    )
+    if unread:
+        raise InputValueError(
+            f"sensor_faults: the record has no redundant gyro {unread[0]!r} ({unread[0]}_true)"
+        )
+    for name in redundant:
+        true = record[f"{name}_true"].to_numpy(float)
+        out[name] = _redundant_reading(t, true, name, sensor_faults, noise_settings, seed)
     metadata = dict(record.attrs.get("aerofdi", {}))
     if gnss is not None or any(item.signal in GNSS for item in sensor_faults):
         needed = [f"{name}_true" for name in GNSS] + [GNSS_TIME]

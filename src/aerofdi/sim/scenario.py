@@ -20,6 +20,9 @@ be passed by path. Schema (every key optional except where noted; unknown keys a
                   rate_hz, latency_s, velocity_std_mps, vertical_velocity_std_mps, position_std_m,
                   vertical_position_std_m, position_correlation_s (aerofdi.sim.Gnss; an empty table
                   gives the defaults)
+    [redundant_gyros]   a second rate-gyro triad (opt-in, an empty table): columns p_2 q_2 r_2, the
+                  same body rates as p q r, with noise when their primary gets noise (same level,
+                  independent draws) and their own faults
     [[sensor_fault]]    signal, kind, onset_s, end_s, and the kind's parameters
     [[actuator_fault]]  surface = aileron | elevator | rudder | engine,
                         component = linkage | surface | linkage_sensor, kind, onset_s, end_s, parameters
@@ -42,7 +45,7 @@ from typing import Any
 
 import numpy as np
 
-from aerofdi.data.conventions import GNSS, LINKS, MEASURED
+from aerofdi.data.conventions import GNSS, LINKS, MEASURED, REDUNDANT_GYROS
 from aerofdi.errors import AerofdiError, ScenarioError
 from aerofdi.faults import SENSOR_KINDS, SNR_KINDS, Fault, canonical_kind
 from aerofdi.sim.chain import CHANNELS, ActuatorFault, allowed_kinds
@@ -73,8 +76,10 @@ class SensorFault:
     Parameters
     ----------
     signal : str
-        A measured signal (:data:`aerofdi.data.conventions.MEASURED`) or a GNSS reading
-        (:data:`aerofdi.data.conventions.GNSS`; the scenario then needs a ``[gnss]`` receiver).
+        A measured signal (:data:`aerofdi.data.conventions.MEASURED`), a GNSS reading
+        (:data:`aerofdi.data.conventions.GNSS`; the scenario then needs a ``[gnss]`` receiver) or a
+        redundant gyro (:data:`aerofdi.data.conventions.REDUNDANT_GYROS`; the scenario then needs
+        ``[redundant_gyros]``).
     fault : Fault
         Its kind must be one of :data:`aerofdi.faults.SENSOR_KINDS`.
     """
@@ -83,7 +88,7 @@ class SensorFault:
     fault: Fault
 
     def __post_init__(self) -> None:
-        if self.signal not in MEASURED + GNSS:
+        if self.signal not in MEASURED + GNSS + REDUNDANT_GYROS:
             hint = ""
             if self.signal in LINKS or self.signal in _ENGINE_SENSORS:
                 hint = (
@@ -91,7 +96,7 @@ class SensorFault:
                 )
             raise ScenarioError(
                 f"signal: unknown flight sensor {self.signal!r}{hint} "
-                f"(expected one of: {', '.join(MEASURED + GNSS)})"
+                f"(expected one of: {', '.join(MEASURED + GNSS + REDUNDANT_GYROS)})"
             )
         if self.fault.kind not in SENSOR_KINDS:
             raise ScenarioError(
@@ -233,6 +238,7 @@ class Scenario:
     noise: Noise = field(default_factory=Noise)
     turbulence: Turbulence = field(default_factory=Turbulence)
     gnss: Gnss | None = None
+    redundant_gyros: bool = False
     sensor_faults: tuple[SensorFault, ...] = ()
     actuator_faults: tuple[ActuatorFault, ...] = ()
     source: str | None = None
@@ -253,6 +259,11 @@ class Scenario:
                 raise ScenarioError(
                     f"[[sensor_fault]][{index}].signal: {item.signal!r} is a GNSS reading, but the scenario "
                     "has no [gnss] receiver"
+                )
+            if item.signal in REDUNDANT_GYROS and not self.redundant_gyros:
+                raise ScenarioError(
+                    f"[[sensor_fault]][{index}].signal: {item.signal!r} is a redundant gyro, but the "
+                    "scenario has no [redundant_gyros] table"
                 )
         for index, item in enumerate(self.sensor_faults + self.actuator_faults):
             section = "[[sensor_fault]]" if index < len(self.sensor_faults) else "[[actuator_fault]]"
@@ -286,6 +297,7 @@ class Scenario:
             "noise": self.noise.to_dict(),
             "turbulence": self.turbulence.to_dict(),
             "gnss": None if self.gnss is None else self.gnss.to_dict(),
+            "redundant_gyros": self.redundant_gyros,
             "faults": self.faults,
             "source": self.source,
         }
@@ -312,6 +324,7 @@ _TOP_KEYS = {
     "noise",
     "turbulence",
     "gnss",
+    "redundant_gyros",
     "sensor_fault",
     "actuator_fault",
 }
@@ -455,6 +468,9 @@ def _parse(data: Mapping[str, Any], *, name: str, base_dir: Path | None, source:
     if "gnss" in data:
         gnss_settings = _table(data, "gnss", _GNSS_KEYS, where)
         gnss = _wrap(f"{where}[gnss].", lambda: Gnss(**gnss_settings))
+    redundant_gyros = "redundant_gyros" in data
+    if redundant_gyros:
+        _table(data, "redundant_gyros", set(), where)  # an empty table: unknown keys are errors
     sensor_faults = _faults(data, "sensor_fault", "sensor", where)
     actuator_faults = _faults(data, "actuator_fault", "actuator", where)
     return _wrap(
@@ -469,6 +485,7 @@ def _parse(data: Mapping[str, Any], *, name: str, base_dir: Path | None, source:
             noise=noise,
             turbulence=turbulence,
             gnss=gnss,
+            redundant_gyros=redundant_gyros,
             sensor_faults=tuple(sensor_faults),
             actuator_faults=tuple(actuator_faults),
             source=source,
