@@ -53,7 +53,7 @@ def test_schema_of_detection_json(quick_run) -> None:
     folder, data = quick_run
     assert set(data) == {"scenario", "methods"}
     assert isinstance(data["scenario"], dict)
-    assert set(data["methods"]) == {"paper1", "aerofdi", "aerofdi-no-gnss"}
+    assert set(data["methods"]) == {"paper1", "aerofdi", "aerofdi-no-gnss", "aerofdi-single-gyros"}
     settings = DetectionBenchmarkSettings.quick(**SMALL)
     for name, method in data["methods"].items():
         assert set(method) == METHOD_KEYS
@@ -75,7 +75,10 @@ def test_schema_of_detection_json(quick_run) -> None:
             method["false_alarms"] / method["healthy_flight_hours"]
         )
         assert {c["fault"] for c in method["cases"]} == KINDS
-        assert len(method["cases"]) == 4 * len(KINDS) * 3  # settings x kinds x p, q, r (one magnitude)
+        # settings x kinds x p, q, r, p_2 (one magnitude); the single-triad monitor has no p_2 to fault
+        sensors = {"p", "q", "r"} if name == "aerofdi-single-gyros" else {"p", "q", "r", "p_2"}
+        assert {c["sensor"] for c in method["cases"]} == sensors
+        assert len(method["cases"]) == 4 * len(KINDS) * len(sensors)
         for case in method["cases"]:
             assert set(case) == CASE_KEYS
             assert case["runs"] == settings.runs
@@ -106,14 +109,15 @@ def test_quick_numbers_are_those_of_the_methods(quick_run) -> None:
         for m, block in data["methods"].items()
         for c in block["cases"]
     }
-    for method in ("aerofdi", "aerofdi-no-gnss"):
+    for method in ("aerofdi", "aerofdi-no-gnss", "aerofdi-single-gyros"):
         others = {
             (d["fault"], d["sensor"], d["excitation"], d["turbulence"]): d["named"]
             for d in data["scenario"]["other_decisions"][method]
         }
         for excitation in ("paper", "varied"):
             for turbulence in ("none", "light"):
-                for sensor in ("p", "q", "r"):
+                twins = ("p_2",) if method != "aerofdi-single-gyros" else ()
+                for sensor in ("p", "q", "r", *twins):
                     drift = cases[(method, "drift", sensor, excitation, turbulence)]
                     assert drift["detected"] == 1.0
                     assert drift["delay_median_s"] < 4.0
@@ -122,13 +126,16 @@ def test_quick_numbers_are_those_of_the_methods(quick_run) -> None:
                         assert drift["isolated_correct"] >= 0.6
                     named = others.get(("drift", sensor, excitation, turbulence), {})
                     assert set(named) <= {"undetermined"}, named
-    # the GNSS monitor reads the receiver, the other does not
-    assert [r["residual"] for r in data["scenario"]["methods"]["aerofdi"]["bank"]][-3:] == [
-        "gnss_x",
-        "gnss_y",
-        "gnss_z",
-    ]
-    assert len(data["scenario"]["methods"]["aerofdi-no-gnss"]["bank"]) == 6
+    # the default monitor reads the receiver and the second gyro triad; the others one of them each
+    banks = {m: [r["residual"] for r in data["scenario"]["methods"][m]["bank"]] for m in data["methods"]}
+    assert banks["aerofdi"][-6:] == ["gnss_x", "gnss_y", "gnss_z", "p_dual", "q_dual", "r_dual"]
+    assert banks["aerofdi-no-gnss"] == [*banks["aerofdi-single-gyros"][:6], "p_dual", "q_dual", "r_dual"]
+    assert banks["aerofdi-single-gyros"][-3:] == ["gnss_x", "gnss_y", "gnss_z"]
+    # the second triad sees a roll-gyro drift against gyro noise, not the differentiated roll angle's
+    for excitation in ("paper", "varied"):
+        dual = cases[("aerofdi", "drift", "p", excitation, "none")]["delay_median_s"]
+        single = cases[("aerofdi-single-gyros", "drift", "p", excitation, "none")]["delay_median_s"]
+        assert dual < 0.8 * single, (excitation, dual, single)
     paper_drift = cases[("paper1", "drift", "q", "paper", "none")]
     assert paper_drift["detected"] == 1.0
     assert paper_drift["delay_median_s"] > 5.0
@@ -150,6 +157,8 @@ def test_settings_reject_inconsistent_sizes() -> None:
         DetectionBenchmarkSettings(kinds=("bias", "melt"))
     with pytest.raises(ConfigurationError, match=r"^turbulences:"):
         DetectionBenchmarkSettings(turbulences=("severe",))
+    with pytest.raises(ConfigurationError, match=r"^sensors: .*'p_3'"):
+        DetectionBenchmarkSettings(sensors=("p", "p_3"))
 
 
 def test_command_line_help_names_the_settings() -> None:

@@ -286,3 +286,17 @@ def test_a_streamed_flight_with_a_gnss_receiver_is_refused(tmp_path):
     with pytest.raises(ConfigurationError, match=r"^gnss: a streamed flight .* cannot carry a GNSS receiver"):
         simulate_to_file(scenario, tmp_path / "long.parquet", stream=True)
     assert not (tmp_path / "long.parquet").exists()
+
+
+def test_a_streamed_flight_with_redundant_gyros_is_refused(tmp_path):
+    """The chunked readings know the primary sensors only: a streamed flight refuses the second triad
+    instead of writing a record without its columns."""
+    from dataclasses import replace
+
+    from aerofdi.errors import ConfigurationError
+    from aerofdi.sim import load_scenario
+
+    scenario = replace(load_scenario("seed1-healthy"), redundant_gyros=True)
+    with pytest.raises(ConfigurationError, match=r"^redundant_gyros: a streamed flight .* second gyro triad"):
+        simulate_to_file(scenario, tmp_path / "long.parquet", stream=True)
+    assert not (tmp_path / "long.parquet").exists()

@@ -57,7 +57,7 @@ Progress = Callable[[str], None]
 _FULL_SENSORS = ("p", "q", "r", "beta", "alpha", "phi", "theta", "p_2", "q_2", "r_2")
 _THRESHOLD_SCOPES = ("turbulence", "pooled", "per_setting")
 _PATTERN_ONSETS_S = (150.0, 250.0, 350.0)
-_QUICK_SENSORS = ("p", "q", "r")
+_QUICK_SENSORS = ("p", "q", "r", "p_2")
 #: aerofdi's monitors in the benchmark. Every flight carries a GNSS receiver and a second rate-gyro triad;
 #: ``methods.aerofdi`` (the default configuration) reads both, ``methods["aerofdi-no-gnss"]`` all but the
 #: receiver and ``methods["aerofdi-single-gyros"]`` all but the second triad, so each gain is visible.
@@ -196,7 +196,7 @@ class DetectionBenchmarkSettings:
     @classmethod
     def quick(cls, **changes: Any) -> DetectionBenchmarkSettings:
         """The same code small: 6 training flights (2 per turbulence level), 6 + 6 flights per setting,
-        p/q/r, one magnitude."""
+        p/q/r and the second roll gyro p_2, one magnitude."""
         values: dict[str, Any] = {
             "training_flights": 2 * len(changes.get("turbulences", _flights.TURBULENCES)),
             "calibration_flights": 6,

@@ -46,10 +46,17 @@ def isolate_fit_command(
         help="Add the GNSS-velocity residuals (default: when every training and calibration flight has "
         "the receiver's columns).",
     ),
+    redundant_gyros: bool | None = typer.Option(
+        None,
+        "--redundant-gyros/--single-gyros",
+        help="Compare each rate gyro with its redundant twin (p_2 q_2 r_2; default: when every training "
+        "and calibration flight has those columns).",
+    ),
 ) -> None:
     """Train the isolation monitor (which sensor failed) on healthy flights and save it.
 
-    Fits the bank of kinematic and force-equation residuals (and GNSS-velocity ones with a receiver),
+    Fits the bank of kinematic and force-equation residuals (GNSS-velocity ones with a receiver, gyro
+    pairs with a second rate-gyro triad),
     their whiteners and matched filters, and one Gumbel threshold per residual from the calibration
     flights (the rate split over the residuals); the faulty sensor is named by fault hypotheses
     (docs/isolation.md).
@@ -86,7 +93,8 @@ def isolate_fit_command(
             def update(message: str, fraction: float) -> None:
                 progress.update(task, description=message, completed=fraction, total=1.0)
 
-            from aerofdi.monitoring.bank import DEFAULT_BANK, GNSS_BANK
+            from aerofdi.data.conventions import REDUNDANT_GYROS
+            from aerofdi.monitoring.bank import DEFAULT_BANK, DUAL_GYRO_RESIDUALS, GNSS_BANK
 
             fitted = [records[path] for path in (*train, *calibration_paths)]
             use_gnss = gnss
@@ -94,7 +102,11 @@ def isolate_fit_command(
                 use_gnss = all(
                     {"gnss_vn", "gnss_ve", "gnss_vd", "gnss_t"} <= set(record.columns) for record in fitted
                 )
-            monitor = IsolationMonitor(GNSS_BANK if use_gnss else DEFAULT_BANK).fit(
+            use_twins = redundant_gyros
+            if use_twins is None:
+                use_twins = all(set(REDUNDANT_GYROS) <= set(record.columns) for record in fitted)
+            specs = (*(GNSS_BANK if use_gnss else DEFAULT_BANK), *(DUAL_GYRO_RESIDUALS if use_twins else ()))
+            monitor = IsolationMonitor(specs).fit(
                 [records[path] for path in train],
                 [records[path] for path in calibration_paths],
                 far_per_hour=far,

@@ -597,6 +597,14 @@ def simulate_to_file(
             "receiver yet (its fixes are sampled from the whole flight); fly it with stream=False if it "
             "fits in memory, or without [gnss]"
         )
+    if scenario.redundant_gyros:
+        from aerofdi.errors import ConfigurationError
+
+        raise ConfigurationError(
+            f"redundant_gyros: a streamed flight ({rows:.3g} rows, more than {STREAM_ROWS}) cannot carry "
+            "the second gyro triad yet; fly it with stream=False if it fits in memory, or without "
+            "[redundant_gyros]"
+        )
     if not folder.is_dir():
         from aerofdi.errors import FlightFileError
 
