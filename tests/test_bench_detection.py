@@ -127,7 +127,8 @@ def test_quick_numbers_are_those_of_the_methods(quick_run) -> None:
                     named = others.get(("drift", sensor, excitation, turbulence), {})
                     assert set(named) <= {"undetermined"}, named
     # the default monitor reads the receiver and the second gyro triad; the others one of them each
-    banks = {m: [r["residual"] for r in data["scenario"]["methods"][m]["bank"]] for m in data["methods"]}
+    variants = [m for m in data["methods"] if m != "paper1"]
+    banks = {m: [r["residual"] for r in data["scenario"]["methods"][m]["bank"]] for m in variants}
     assert banks["aerofdi"][-6:] == ["gnss_x", "gnss_y", "gnss_z", "p_dual", "q_dual", "r_dual"]
     assert banks["aerofdi-no-gnss"] == [*banks["aerofdi-single-gyros"][:6], "p_dual", "q_dual", "r_dual"]
     assert banks["aerofdi-single-gyros"][-3:] == ["gnss_x", "gnss_y", "gnss_z"]

@@ -427,6 +427,8 @@ def plot(result: dict[str, Any], path: Path) -> None:
     left.set_title("drift 0.05 deg/s$^2$ on p, q, r")
     left.legend(fontsize=6, ncol=3)
     kinds = sorted({c["fault"] for c in methods[names[-1]]["cases"]})
+    # the sensors every method was run on (a configuration without the second gyro triad has no p_2)
+    common = set.intersection(*({c["sensor"] for c in methods[name]["cases"]} for name in names))
     bar = 0.8 / len(names)
     for m_index, name in enumerate(names):
         rates = []
@@ -434,7 +436,7 @@ def plot(result: dict[str, Any], path: Path) -> None:
             values = [
                 c["detected"]
                 for c in methods[name]["cases"]
-                if c["fault"] == kind and c["detected"] is not None
+                if c["fault"] == kind and c["detected"] is not None and c["sensor"] in common
             ]
             rates.append(float(np.mean(values)) if values else np.nan)
         right.bar(
@@ -449,7 +451,7 @@ def plot(result: dict[str, Any], path: Path) -> None:
     right.set_xticks(np.arange(len(kinds)), kinds, rotation=30, ha="right")
     right.set_ylim(0, 1.05)
     right.set_ylabel("detected fraction")
-    right.set_title("every fault kind (mean over sensors, magnitudes, settings)", fontsize=10)
+    right.set_title("every fault kind (mean over the common sensors, magnitudes, settings)", fontsize=10)
     right.legend(fontsize=8)
     figure.tight_layout()
     atomic_save_figure(figure, path)
