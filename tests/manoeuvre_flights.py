@@ -11,6 +11,7 @@ from __future__ import annotations
 import functools
 from dataclasses import replace
 
+import numpy as np
 import pandas as pd
 
 from aerofdi.sim import Excitation, Turbulence, load_scenario, simulate_many
@@ -53,3 +54,20 @@ def flights() -> dict[str, pd.DataFrame]:
     items = scenarios()
     records = simulate_many(list(items.values()), processes=2)
     return dict(zip(items, records, strict=True))
+
+
+#: The isolation monitor tests' two broadband training excitations.
+BROADBAND_TRAINING = (
+    Excitation(kind="multisine", amplitude_deg=1.0),
+    Excitation(kind="chirp", amplitude_deg=1.0, f_min_hz=0.02, f_max_hz=1.5),
+)
+
+
+def random_sinusoid(rng: np.random.Generator) -> Excitation:
+    """Paper 1's kind of sinusoids at a random 20-40 deg/s, with random phases and amplitudes per surface."""
+    return Excitation(
+        kind="seed1",
+        omega_deg_s=float(rng.uniform(20.0, 40.0)),
+        phase_deg=tuple(float(p) for p in rng.uniform(-180.0, 180.0, 3)),
+        amplitude_deg=tuple(float(a) for a in rng.uniform(0.6, 1.4, 3)),
+    )

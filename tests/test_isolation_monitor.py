@@ -29,6 +29,8 @@ from aerofdi.errors import (
 from aerofdi.monitoring.isolation_monitor import FORMAT_NAME, gumbel_rate_factor
 from aerofdi.monitoring.isolation_report import describe_decision
 
+from manoeuvre_flights import BROADBAND_TRAINING, random_sinusoid
+
 DURATION_S = 150.0
 SNR = 50.0
 ONSET_S = 100.0
@@ -56,18 +58,10 @@ def flights() -> dict:
     from aerofdi.sim import MEASURED, Excitation, simulate_many
 
     rng = np.random.default_rng(7)
-    scenarios = [
-        _scenario("train-multisine", 1, Excitation(kind="multisine", amplitude_deg=1.0)),
-        _scenario("train-chirp", 2, Excitation(kind="chirp", amplitude_deg=1.0, f_min_hz=0.02, f_max_hz=1.5)),
-    ]
+    multisine, chirp = BROADBAND_TRAINING
+    scenarios = [_scenario("train-multisine", 1, multisine), _scenario("train-chirp", 2, chirp)]
     for index in range(6):
-        sine = Excitation(
-            kind="seed1",
-            omega_deg_s=float(rng.uniform(20.0, 40.0)),
-            phase_deg=tuple(float(p) for p in rng.uniform(-180.0, 180.0, 3)),
-            amplitude_deg=tuple(float(a) for a in rng.uniform(0.6, 1.4, 3)),
-        )
-        scenarios.append(_scenario(f"cal-{index}", 10 + index, sine))
+        scenarios.append(_scenario(f"cal-{index}", 10 + index, random_sinusoid(rng)))
     for index in range(2):
         shift = float(rng.uniform(-180.0, 180.0))
         paper = Excitation(kind="seed1", omega_deg_s=30.0, phase_deg=(shift,) * 3)

@@ -28,6 +28,8 @@ from aerofdi.sim import (
     simulate,
 )
 
+from manoeuvre_flights import BROADBAND_TRAINING, random_sinusoid
+
 
 def _scenario(**changes) -> Scenario:
     base = load_scenario("seed1-healthy")
@@ -141,7 +143,7 @@ def twin_monitors(tmp_path_factory):
 
     import aerofdi as af
     from aerofdi.cli import app
-    from aerofdi.sim import MEASURED, Excitation, simulate_many
+    from aerofdi.sim import MEASURED, simulate_many
 
     base = load_scenario("seed1-healthy")
     rng = np.random.default_rng(11)
@@ -154,18 +156,10 @@ def twin_monitors(tmp_path_factory):
             excitation=excitation,
         )
 
-    scenarios = [
-        flight("train-multisine", 1, Excitation(kind="multisine", amplitude_deg=1.0)),
-        flight("train-chirp", 2, Excitation(kind="chirp", amplitude_deg=1.0, f_min_hz=0.02, f_max_hz=1.5)),
-    ]
+    multisine, chirp = BROADBAND_TRAINING
+    scenarios = [flight("train-multisine", 1, multisine), flight("train-chirp", 2, chirp)]
     for index in range(7):
-        sine = Excitation(
-            kind="seed1",
-            omega_deg_s=float(rng.uniform(20.0, 40.0)),
-            phase_deg=tuple(float(p) for p in rng.uniform(-180.0, 180.0, 3)),
-            amplitude_deg=tuple(float(a) for a in rng.uniform(0.6, 1.4, 3)),
-        )
-        scenarios.append(flight(f"sine-{index}", 10 + index, sine))
+        scenarios.append(flight(f"sine-{index}", 10 + index, random_sinusoid(rng)))
     records = simulate_many(scenarios, processes=2)
     std = {name: float(np.std(records[2][f"{name}_true"])) / 50.0 for name in MEASURED}
     std["psi"] = std["phi"]

@@ -239,11 +239,7 @@ class ResidualSpec:
                     f"inputs: the GNSS {self.output} residual reads {GNSS_AXES[self.output]}, "
                     f"got {tuple(self.inputs)}"
                 )
-            if as_int("d", self.d, minimum=0) != 0:
-                raise ConfigurationError(f"d: a GNSS residual has no look-ahead (d = 0), got {self.d}")
-            object.__setattr__(self, "inputs", tuple(self.inputs))
-            object.__setattr__(self, "d", 0)
-            object.__setattr__(self, "r", as_int("r", self.r, minimum=1))
+            self._without_lookahead("a GNSS residual", as_int("r", self.r, minimum=1))
             object.__setattr__(self, "cutoff_hz", as_positive_float("cutoff_hz", self.cutoff_hz))
             return
         if self.kind == "redundant":
@@ -253,11 +249,7 @@ class ResidualSpec:
                     f"({', '.join(f'{a} with ({b!r},)' for a, b in _PARTNER.items())}), got "
                     f"{self.output!r} with {tuple(self.inputs)}"
                 )
-            if as_int("d", self.d, minimum=0) != 0:
-                raise ConfigurationError(f"d: a redundant residual has no look-ahead (d = 0), got {self.d}")
-            object.__setattr__(self, "inputs", tuple(self.inputs))
-            object.__setattr__(self, "d", 0)
-            object.__setattr__(self, "r", 0)
+            self._without_lookahead("a redundant residual", 0)
             return
         if self.kind == "velocity":
             if self.output not in VELOCITY_AXES:
@@ -301,6 +293,14 @@ class ResidualSpec:
             object.__setattr__(self, "r", self.d)  # the prefilter is symmetric
         else:
             object.__setattr__(self, "r", as_int("r", self.r, minimum=0))
+
+    def _without_lookahead(self, what: str, r: int) -> None:
+        """A residual known at its own row: ``d`` must be 0; store the inputs, ``d`` and ``r``."""
+        if as_int("d", self.d, minimum=0) != 0:
+            raise ConfigurationError(f"d: {what} has no look-ahead (d = 0), got {self.d}")
+        object.__setattr__(self, "inputs", tuple(self.inputs))
+        object.__setattr__(self, "d", 0)
+        object.__setattr__(self, "r", r)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready description (:meth:`from_dict` is its inverse)."""
