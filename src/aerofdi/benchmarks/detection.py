@@ -180,14 +180,19 @@ class DetectionBenchmarkSettings:
             raise ConfigurationError(
                 f"turbulences: some of {_flights.TURBULENCES} (each at most once), got {self.turbulences!r}"
             )
-        object.__setattr__(self, "turbulences", tuple(dict.fromkeys(levels)))
+        object.__setattr__(self, "turbulences", levels)
+        object.__setattr__(self, "kinds", tuple(self.kinds))
+        for name in ("sensors", "kinds", "turbulences"):
+            values = getattr(self, name)
+            repeated = sorted({v for v in values if values.count(v) > 1})
+            if repeated:
+                raise ConfigurationError(f"{name}: {', '.join(map(repr, repeated))} listed more than once")
         unknown = [s for s in self.noise_signals if s not in MEASURED]
         if unknown:
             raise ConfigurationError(
                 f"noise_signals: unknown sensor(s) {unknown} (expected some of {MEASURED})"
             )
         object.__setattr__(self, "noise_signals", tuple(self.noise_signals))
-        object.__setattr__(self, "kinds", tuple(self.kinds))
         if self.processes is not None:
             object.__setattr__(self, "processes", as_int("processes", self.processes, minimum=1))
         if not isinstance(self.aircraft, str) or not self.aircraft:
