@@ -160,11 +160,11 @@ def test_settings_reject_inconsistent_sizes() -> None:
         DetectionBenchmarkSettings(turbulences=("severe",))
     with pytest.raises(ConfigurationError, match=r"^sensors: .*'p_3'"):
         DetectionBenchmarkSettings(sensors=("p", "p_3"))
-    with pytest.raises(ConfigurationError, match=r"^sensors: 'q' listed more than once"):
+    with pytest.raises(ConfigurationError, match=r"^sensors: q given more than once$"):
         DetectionBenchmarkSettings(sensors=("q", "p", "q"))
-    with pytest.raises(ConfigurationError, match=r"^turbulences: 'light' listed more than once"):
+    with pytest.raises(ConfigurationError, match=r"^turbulences: light given more than once$"):
         DetectionBenchmarkSettings(turbulences=("light", "none", "light"))
-    with pytest.raises(ConfigurationError, match=r"^kinds: 'bias' listed more than once"):
+    with pytest.raises(ConfigurationError, match=r"^kinds: bias given more than once$"):
         DetectionBenchmarkSettings(kinds=("bias", "bias"))
 
 

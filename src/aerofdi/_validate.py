@@ -25,6 +25,7 @@ __all__ = [
     "as_signal_block",
     "as_state_space",
     "check_finite",
+    "check_once",
 ]
 
 
@@ -231,3 +232,10 @@ def as_signal_names(name: str, value: Any) -> list[str]:
     if repeated:
         raise InputValueError(f"{name}: repeated signal name(s) {', '.join(repeated)}")
     return names
+
+
+def check_once(name: str, values: Sequence[Any]) -> None:
+    """A choice listed twice (a setting flown or a method run twice would count its runs twice) fails."""
+    twice = sorted({str(v) for v in values if list(values).count(v) > 1})
+    if twice:
+        raise ConfigurationError(f"{name}: {', '.join(twice)} given more than once")

@@ -40,7 +40,7 @@ from typing import Any
 
 import numpy as np
 
-from aerofdi._validate import as_int, as_positive_float
+from aerofdi._validate import as_int, as_positive_float, check_once
 from aerofdi.benchmarks import _flights, _report
 from aerofdi.benchmarks._cases import FAULT_KINDS, SensorScale, fault_cases
 from aerofdi.benchmarks._methods import AerofdiMethod, Outcome, Paper1Method, block_maxima
@@ -183,10 +183,7 @@ class DetectionBenchmarkSettings:
         object.__setattr__(self, "turbulences", levels)
         object.__setattr__(self, "kinds", tuple(self.kinds))
         for name in ("sensors", "kinds", "turbulences"):
-            values = getattr(self, name)
-            repeated = sorted({v for v in values if values.count(v) > 1})
-            if repeated:
-                raise ConfigurationError(f"{name}: {', '.join(map(repr, repeated))} listed more than once")
+            check_once(name, getattr(self, name))
         unknown = [s for s in self.noise_signals if s not in MEASURED]
         if unknown:
             raise ConfigurationError(

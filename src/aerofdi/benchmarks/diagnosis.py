@@ -62,7 +62,7 @@ from typing import Any
 
 import numpy as np
 
-from aerofdi._validate import as_int, as_positive_float
+from aerofdi._validate import as_int, as_positive_float, check_once
 from aerofdi.benchmarks._outputs import write_result_files
 from aerofdi.data.conventions import MEASURED
 from aerofdi.data.jsonable import jsonable
@@ -324,9 +324,7 @@ class DiagnosisBenchmarkSettings:
             unknown = [v for v in values if v not in allowed]
             if unknown or (not values and name != "variants"):
                 raise ConfigurationError(f"{name}: expected some of {', '.join(allowed)}, got {list(values)}")
-            twice = sorted({v for v in values if values.count(v) > 1})
-            if twice:  # a setting flown or a method run twice would count its runs twice
-                raise ConfigurationError(f"{name}: {', '.join(twice)} given more than once")
+            check_once(name, values)
             object.__setattr__(self, name, values)
         for name in ("healthy_duration_s", "duration_s", "snr"):
             object.__setattr__(self, name, as_positive_float(name, getattr(self, name)))
