@@ -510,7 +510,7 @@ def _reading(
     return value
 
 
-def _redundant_reading(
+def _sensor_reading(
     t: np.ndarray,
     true: np.ndarray,
     name: str,
@@ -518,7 +518,8 @@ def _redundant_reading(
     noise_settings: Noise,
     seed: int,
 ) -> np.ndarray:
-    """A redundant gyro's output: the primary's true rate, its own noise and its own faults."""
+    """A flight sensor's output (a redundant gyro reads its primary's true rate): its noise and the
+    scenario's faults on it, a ``reference = "trim"`` resolved to its first true value."""
     faults = [item.fault.resolved(float(true[0])) for item in sensor_faults if item.signal == name]
     return _reading(t, true, faults, noise_settings, name, seed, _STREAM_SENSOR_FAULT)
 
@@ -603,17 +604,10 @@ def make_record(plan: FlightPlan, clean: Mapping[str, np.ndarray], aircraft: Air
     sensor = aircraft.engine.sensor_signal
     measured_names = MEASURED + ((sensor,) if sensor else ())
     data: dict[str, np.ndarray] = {"t": t}
-    for name in MEASURED:
-        faults = [
-            item.fault.resolved(float(clean[name][0]))
-            for item in scenario.sensor_faults
-            if item.signal == name
-        ]
-        data[name] = _reading(t, clean[name], faults, scenario.noise, name, seed, _STREAM_SENSOR_FAULT)
-    for name in REDUNDANT_GYROS if scenario.redundant_gyros else ():
-        data[name] = _redundant_reading(
-            t, clean[REDUNDANT_OF[name]], name, scenario.sensor_faults, scenario.noise, seed
-        )
+    twins = REDUNDANT_GYROS if scenario.redundant_gyros else ()
+    for name in (*MEASURED, *twins):
+        true = clean[REDUNDANT_OF.get(name, name)]
+        data[name] = _sensor_reading(t, true, name, scenario.sensor_faults, scenario.noise, seed)
     if sensor:
         faults = _linkage_sensor_faults(scenario.actuator_faults, "engine", float(clean[sensor][0]))
         data[sensor] = _reading(t, clean[sensor], faults, scenario.noise, sensor, seed, _STREAM_SENSOR_FAULT)
@@ -634,7 +628,7 @@ def make_record(plan: FlightPlan, clean: Mapping[str, np.ndarray], aircraft: Air
             data[link] = output.linkage_measured
     for name in measured_names:
         data[f"{name}_true"] = clean[name]
-    for name in REDUNDANT_GYROS if scenario.redundant_gyros else ():
+    for name in twins:
         data[f"{name}_true"] = clean[REDUNDANT_OF[name]]
     for name in GNSS if gnss_true else ():
         data[f"{name}_true"] = gnss_true[name]
@@ -705,10 +699,6 @@ def apply_sensor_faults(
             raise InputValueError(f"sensor_faults: expected SensorFault objects, got {type(item).__name__}")
     t = record["t"].to_numpy(float)
     out = record.copy()
-    for name in MEASURED:
-        true = record[f"{name}_true"].to_numpy(float)
-        faults = [item.fault.resolved(float(true[0])) for item in sensor_faults if item.signal == name]
-        out[name] = _reading(t, true, faults, noise_settings, name, seed, _STREAM_SENSOR_FAULT)
     redundant = [name for name in REDUNDANT_GYROS if f"{name}_true" in record.columns]
     unread = sorted(
         {item.signal for item in sensor_faults if item.signal in REDUNDANT_GYROS} - set(redundant)
@@ -717,9 +707,9 @@ def apply_sensor_faults(
         raise InputValueError(
             f"sensor_faults: the record has no redundant gyro {unread[0]!r} ({unread[0]}_true)"
         )
-    for name in redundant:
+    for name in (*MEASURED, *redundant):
         true = record[f"{name}_true"].to_numpy(float)
-        out[name] = _redundant_reading(t, true, name, sensor_faults, noise_settings, seed)
+        out[name] = _sensor_reading(t, true, name, sensor_faults, noise_settings, seed)
     metadata = dict(record.attrs.get("aerofdi", {}))
     if gnss is not None or any(item.signal in GNSS for item in sensor_faults):
         needed = [f"{name}_true" for name in GNSS] + [GNSS_TIME]
