@@ -386,7 +386,7 @@ GNSS_BANK: tuple[ResidualSpec, ...] = (
 )
 #: A primary rate gyro against its redundant twin (records with ``p_2 q_2 r_2``): white gyro noise only.
 DUAL_GYRO_RESIDUALS: tuple[ResidualSpec, ...] = tuple(
-    ResidualSpec(a, (f"{a}_2",), d=0, kind="redundant", integrator_s="auto") for a in "pqr"
+    ResidualSpec(a, (twin,), d=0, kind="redundant", integrator_s="auto") for a, twin in _PARTNER.items()
 )
 #: The default bank with the redundant-gyro pairs.
 DUAL_GYRO_BANK: tuple[ResidualSpec, ...] = (*DEFAULT_BANK, *DUAL_GYRO_RESIDUALS)
